@@ -1,0 +1,353 @@
+"""Typed dataclass configs: the single source of truth for every parameter.
+
+YAML files in ``configs/`` and ``key=value`` overrides only *override* these
+defaults. Every numeric field carries its allowed range in its metadata, and
+:func:`validate` refuses a bad value before any simulation, naming the field
+and the range. Units are SI throughout (m, N, s, kg).
+
+Fields whose name or doc says *crutch* are deliberate departures from reality
+made for numerical stability; ``docs/numerical-crutches.md`` explains each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A config value or key is not allowed. The message names the field."""
+
+
+def F(default, lo=None, hi=None, doc: str = "", choices=None):  # noqa: N802
+    """A dataclass field with an allowed range [lo, hi] (or a set of choices)."""
+    return field(default=default, metadata={"lo": lo, "hi": hi, "doc": doc, "choices": choices})
+
+
+@dataclass
+class WarpConfig:
+    """The loom window: target warp pair plus neighbours (thesis §6.1, App. A)."""
+
+    n_neighbours: int = F(2, 0, 4, "neighbour warps on each side of the target pair")
+    pitch: float = F(2.5e-3, 0.63e-3, 10e-3, "warp centre spacing; 800 warps in 2 m (thesis)")
+    radius: float = F(0.5e-3, 0.1e-3, 2e-3, "warp radius (cotton, ~1 mm diameter)")
+    tension: float = F(15.0, 0.1, 100.0, "warp tension per warp (thesis: ~15 N)")
+    break_tension: float = F(60.0, 1.0, 500.0, "tension at which the episode fails (warp break)")
+    z_bottom: float = F(-0.01, -0.1, 0.0, "lower end of the simulated warp window (inside the fell)")
+    z_top: float = F(0.05, 0.01, 0.3, "upper end of the simulated warp window")
+    target_segments: int = F(6, 2, 40, "capsule links per target warp")
+    neighbour_segments: int = F(2, 1, 40, "capsule links per neighbour warp")
+    linear_density: float = F(1e-3, 1e-5, 1e-1, "mass per length, kg/m (before mass_scale)")
+    mass_scale: float = F(50.0, 1.0, 1e4, "crutch: warp link mass multiplier for stability")
+    joint_damping: float = F(2e-4, 0.0, 1.0, "crutch: damping on warp link joints, N·m·s/rad")
+    armature: float = F(1e-8, 0.0, 1e-3, "crutch: rotor inertia on warp joints, kg·m²")
+    friction: float = F(0.6, 0.0, 2.0, "yarn–warp sliding friction coefficient")
+
+
+@dataclass
+class YarnConfig:
+    """The cut pile yarn (wool) as presented by the pile preparation system (Fig. 6.17)."""
+
+    length: float = F(0.030, 0.015, 0.06, "cut pile length (literature: 25–35 mm per knot)")
+    radius: float = F(0.5e-3, 0.1e-3, 1.5e-3, "yarn radius (~1 mm diameter wool)")
+    segments: int = F(24, 8, 96, "capsule segments along the yarn")
+    bending_stiffness: float = F(1e-7, 1e-10, 1e-4, "EI, N·m²")
+    density: float = F(650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³ (wool fibre 1310, packing ~0.5)")
+    mass_scale: float = F(100.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
+    damping: float = F(2e-6, 0.0, 1e-2, "crutch: joint damping between segments, N·m·s/rad")
+    linear_damping: float = F(0.05, 0.0, 10.0, "crutch: drag per segment after release, N·s/m")
+    friction: float = F(0.6, 0.05, 2.0, "yarn friction coefficient")
+    self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
+    self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
+
+
+@dataclass
+class FellConfig:
+    """The fell: last weft plus the row of knots before, as a rigid surface."""
+
+    z_top: float = F(0.0, -0.01, 0.01, "height of the fell surface")
+    thickness: float = F(3e-3, 0.5e-3, 0.02, "fell box thickness")
+    depth: float = F(6e-3, 1e-3, 0.05, "fell extent along y (front to back)")
+    weft_radius: float = F(0.4e-3, 0.1e-3, 2e-3, "radius of the last weft line, drawn on the fell")
+
+
+@dataclass
+class WeaverConfig:
+    """Weaver end effector (thesis §6.2.4, Fig. 6.28–6.29) and the PPP arm (§6.2.3)."""
+
+    knot_height: float = F(6e-3, 2e-3, 0.03, "height above the fell where the pile is presented")
+    present_y: float = F(-2.0e-3, -0.01, -0.8e-3, "y of the presented pile (in front of the warps)")
+    arm_kp: float = F(400.0, 1.0, 1e5, "PPP arm position gain, N/m")
+    arm_force: float = F(5.0, 0.1, 100.0, "PPP arm force limit, N (push-down force on the knot)")
+    arm_range: float = F(8e-3, 1e-3, 0.05, "PPP arm travel from its home, each axis, m")
+    finger_arm: float = F(12.5e-3, 4e-3, 0.03, "finger radius: rotation axis to gripper tip")
+    finger_axis_x: float = F(2.5e-3, 0.5e-3, 0.01, "|x| of each finger's rotation axis (outer gap)")
+    finger_slide_range: tuple = F((-4e-3, 4e-3), doc="finger translation along y, m")
+    finger_rot_range: tuple = F((-0.4, 2.2), doc="finger rotation, rad (0 = pile presented)")
+    finger_kp: float = F(200.0, 1.0, 1e5, "finger slide position gain, N/m")
+    finger_rot_kp: float = F(0.05, 1e-4, 10.0, "finger rotation gain, N·m/rad")
+    finger_force: float = F(3.0, 0.1, 100.0, "finger slide force limit, N")
+    spreader_z: float = F(24e-3, 5e-3, 0.045, "height of the warp spreader above the fell")
+    spreader_reach_range: tuple = F((-8e-3, 2e-3), doc="spreader carriage y travel, m")
+    spreader_open_range: tuple = F((0.0, 1.5e-3), doc="spreader jaw opening beyond closed, m")
+    spreader_kp: float = F(300.0, 1.0, 1e5, "spreader position gain, N/m")
+    pile_reach_range: tuple = F((-14e-3, -1e-3), doc="pile-end gripper y travel, m")
+    pile_z: float = F(18e-3, 2e-3, 0.04, "height of the pile-end gripper jaws above the fell")
+    pile_kp: float = F(200.0, 1.0, 1e5, "pile-end gripper slide gain, N/m")
+    grip_capture: float = F(1.5e-3, 2e-4, 5e-3, "max tip–yarn distance at which a closing grip catches")
+    grip_solref: float = F(0.01, 0.001, 0.1, "crutch: grip constraint time constant (softer than contact)")
+    mechanism_gravcomp: bool = F(True, doc="mechanism weights are carried by their drives")
+
+
+@dataclass
+class SimConfig:
+    """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
+
+    timestep: float = F(2e-4, 2e-5, 2e-3, "physics timestep, s")
+    frame_skip: int = F(50, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
+    integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
+    solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
+    cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
+    iterations: int = F(30, 1, 1000, "solver iterations")
+    ls_iterations: int = F(20, 1, 1000, "line-search iterations")
+    contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant, s")
+    contact_solimp: tuple = F((0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance")
+    max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
+
+
+@dataclass
+class TaskConfig:
+    """Observation, reward, termination and the pull test."""
+
+    target: str = F("symmetric", choices=("symmetric", "asymmetric"))
+    time_limit: float = F(4.0, 0.5, 60.0, "episode truncation, s of sim time")
+    pull_force: float = F(0.2, 0.0, 5.0, "pull test: force on each tail, N (towards the pile side)")
+    pull_duration: float = F(0.5, 0.05, 5.0, "pull test duration, s")
+    seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: max knot displacement, m")
+    seated_height: float = F(2.5e-3, 5e-4, 0.02, "knot counts as seated within this height above the fell")
+    yarn_keypoints: int = F(9, 3, 96, "yarn centre-line keypoints in the observation")
+    warp_keypoints: int = F(5, 2, 40, "keypoints per target warp in the observation")
+    w_progress: float = F(1.0, 0.0, 100.0, "reward weight: change in winding progress")
+    w_success: float = F(10.0, 0.0, 1000.0, "reward weight: verified knot that holds")
+    w_seated: float = F(0.5, 0.0, 100.0, "reward weight: knot pushed down onto the fell")
+    w_tension: float = F(0.5, 0.0, 100.0, "reward weight: penalty for warp over-tension")
+    w_action: float = F(0.01, 0.0, 10.0, "reward weight: action magnitude penalty")
+    w_failure: float = F(5.0, 0.0, 1000.0, "reward weight: penalty for unrecoverable failure")
+
+
+@dataclass
+class KnotEnvConfig:
+    warp: WarpConfig = field(default_factory=WarpConfig)
+    yarn: YarnConfig = field(default_factory=YarnConfig)
+    fell: FellConfig = field(default_factory=FellConfig)
+    weaver: WeaverConfig = field(default_factory=WeaverConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+
+
+# "fast" fidelity: coarser yarn and warps and a longer step. The knot must still verify.
+FAST_OVERRIDES: dict[str, Any] = {
+    "yarn.segments": 16,
+    "warp.target_segments": 3,
+    "warp.neighbour_segments": 1,
+    "yarn.self_collision": False,
+    "sim.timestep": 4e-4,
+    "sim.frame_skip": 25,
+}
+
+
+def _check_field(path: str, f: dataclasses.Field, value):
+    meta = f.metadata
+    choices = meta.get("choices")
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{path}={value!r} is not allowed; choose one of {list(choices)}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if isinstance(value, bool) or lo is None and hi is None:
+        return
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{path}={value!r} must be a finite number in [{lo}, {hi}]")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ConfigError(f"{path}={value!r} is out of range; allowed [{lo}, {hi}]")
+
+
+def _check_pair(path: str, value):
+    if not isinstance(value, tuple) or len(value) != 2 or not all(math.isfinite(v) for v in value) or value[0] >= value[1]:
+        raise ConfigError(f"{path}={value!r} must be a (low, high) pair of finite numbers with low < high")
+
+
+def validate(cfg: KnotEnvConfig) -> KnotEnvConfig:
+    """Check every field's range and the cross-field rules. Raises ConfigError."""
+    for sec in dataclasses.fields(cfg):
+        sub = getattr(cfg, sec.name)
+        for f in dataclasses.fields(sub):
+            path = f"{sec.name}.{f.name}"
+            value = getattr(sub, f.name)
+            if f.name.endswith("_range") and f.type in (tuple, "tuple"):
+                _check_pair(path, value)
+            else:
+                _check_field(path, f, value)
+    w, y = cfg.warp, cfg.yarn
+    if w.pitch <= 2 * w.radius:
+        raise ConfigError(
+            f"warp.pitch={w.pitch} must exceed the warp diameter 2*warp.radius={2 * w.radius}; "
+            f"allowed ({2 * w.radius}, 0.01]"
+        )
+    if w.z_top - w.z_bottom < 0.02:
+        raise ConfigError(f"warp.z_top - warp.z_bottom must be >= 0.02 m, got {w.z_top - w.z_bottom}")
+    if not (cfg.fell.z_top + cfg.weaver.knot_height < w.z_top - 0.01):
+        raise ConfigError("weaver.knot_height must leave >= 10 mm of warp above the knot; lower it or raise warp.z_top")
+    if y.length / y.segments < 1.5 * y.radius:
+        raise ConfigError(
+            f"yarn.segments={y.segments} too many for yarn.length={y.length}: segment length must be "
+            f">= 1.5*yarn.radius; allowed [8, {int(y.length / (1.5 * y.radius))}]"
+        )
+    if len(cfg.sim.contact_solimp) != 5:
+        raise ConfigError("sim.contact_solimp must have 5 numbers")
+    return cfg
+
+
+_TYPES = {"int": int, "float": float, "bool": bool, "str": str, "tuple": tuple}
+
+
+def _coerce(path: str, f: dataclasses.Field, value):
+    typ = _TYPES.get(f.type, f.type) if isinstance(f.type, str) else f.type
+    if typ is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{path} must be a list, got {value!r}")
+        return tuple(float(v) for v in value)
+    if typ is bool:
+        if isinstance(value, str):
+            if value.lower() in ("true", "1", "yes"):
+                return True
+            if value.lower() in ("false", "0", "no"):
+                return False
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path} must be true or false, got {value!r}")
+        return value
+    if typ is int:
+        if isinstance(value, str):
+            value = yaml.safe_load(value)
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ConfigError(f"{path} must be an integer, got {value!r}")
+        return value
+    if typ is float:
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise ConfigError(f"{path} must be a number, got {value!r}") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path} must be a number, got {value!r}")
+        return float(value)
+    if typ is str:
+        return str(value)
+    return value
+
+
+def flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def apply_overrides(cfg, overrides: dict[str, Any]):
+    """Apply dotted-key overrides (``{"warp.pitch": 2e-3}``) to a dataclass tree, in place."""
+    for key, value in flatten(overrides).items():
+        parts = key.split(".")
+        obj = cfg
+        for i, part in enumerate(parts):
+            names = {f.name: f for f in dataclasses.fields(obj)}
+            if part not in names:
+                where = ".".join(parts[:i]) or "top level"
+                raise ConfigError(f"unknown config key {key!r}: {where} has {sorted(names)}")
+            f = names[part]
+            if i == len(parts) - 1:
+                if dataclasses.is_dataclass(getattr(obj, part)):
+                    raise ConfigError(f"config key {key!r} is a section, give its fields")
+                setattr(obj, part, _coerce(key, f, value))
+            else:
+                obj = getattr(obj, part)
+                if not dataclasses.is_dataclass(obj):
+                    raise ConfigError(f"unknown config key {key!r}: {'.'.join(parts[: i + 1])} is not a section")
+    return cfg
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {str(p)!r} does not exist")
+    data = yaml.safe_load(p.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {str(p)!r} must hold a mapping at top level")
+    return data
+
+
+def parse_kv(items: list[str]) -> dict[str, Any]:
+    """Parse ``key=value`` command-line overrides; values are read as YAML scalars."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"override {item!r} must look like key=value")
+        k, v = item.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def make_config(config: str | Path | dict | KnotEnvConfig | None = None, fidelity: str = "standard") -> KnotEnvConfig:
+    """Defaults, then fidelity overrides, then a YAML file path or a dict of overrides."""
+    if fidelity not in ("standard", "fast"):
+        raise ConfigError(f"fidelity={fidelity!r} is not allowed; choose one of ['standard', 'fast']")
+    if isinstance(config, KnotEnvConfig):
+        return validate(config)
+    cfg = KnotEnvConfig()
+    if fidelity == "fast":
+        apply_overrides(cfg, FAST_OVERRIDES)
+    if config is None:
+        overrides: dict = {}
+    elif isinstance(config, (str, Path)):
+        overrides = load_yaml(config)
+    elif isinstance(config, dict):
+        overrides = config
+    else:
+        raise ConfigError(f"config must be a path, a dict or a KnotEnvConfig, got {type(config).__name__}")
+    env_part = overrides.get("env", overrides) if isinstance(overrides.get("env"), dict) else overrides
+    apply_overrides(cfg, env_part)
+    return validate(cfg)
+
+
+def to_dict(cfg) -> dict[str, Any]:
+    def conv(v):
+        if isinstance(v, tuple):
+            return list(v)
+        return v
+
+    return {k: ({kk: conv(vv) for kk, vv in v.items()} if isinstance(v, dict) else conv(v)) for k, v in dataclasses.asdict(cfg).items()}
+
+
+__all__ = [
+    "ConfigError",
+    "FellConfig",
+    "KnotEnvConfig",
+    "SimConfig",
+    "TaskConfig",
+    "WarpConfig",
+    "WeaverConfig",
+    "YarnConfig",
+    "apply_overrides",
+    "make_config",
+    "parse_kv",
+    "to_dict",
+    "validate",
+]

@@ -1,0 +1,53 @@
+"""Shared constants of the scene: collision bits and colours.
+
+Contact happens when ``(contype_a & conaffinity_b) or (contype_b & conaffinity_a)``.
+The bits below make exactly these pairs collide: yarn–yarn, yarn–warp,
+yarn–fell, yarn–finger tip, yarn–pusher and spreader–warp. Warps never touch the
+fell (they pass through the woven carpet) nor each other, and the finger links
+pass the warp sheet without contact (see docs/model.md).
+"""
+
+import mujoco
+
+YARN = 1
+WARP = 2
+FELL = 4
+FINGER = 8
+SPREADER = 16
+PUSHER = 32
+
+YARN_AFFINITY = YARN | WARP | FELL | FINGER | PUSHER
+
+RGBA = {
+    "warp": (0.93, 0.9, 0.82, 1.0),
+    "target_warp": (0.98, 0.85, 0.6, 1.0),
+    "yarn": (0.72, 0.12, 0.12, 1.0),
+    "fell": (0.45, 0.35, 0.25, 1.0),
+    "weft": (0.85, 0.8, 0.7, 1.0),
+    "mech": (0.55, 0.6, 0.68, 1.0),
+    "finger": (0.3, 0.45, 0.75, 1.0),
+    "tip": (0.95, 0.75, 0.2, 1.0),
+    "spreader": (0.25, 0.65, 0.35, 1.0),
+    "pile": (0.6, 0.3, 0.7, 1.0),
+}
+
+
+def add_position_actuator(spec: mujoco.MjSpec, name: str, joint: str, lo: float, hi: float, kp: float, kv: float,
+                          force: float | None = None):
+    """A position servo on ``joint`` with a control range equal to its travel."""
+    act = spec.add_actuator()
+    act.name = name
+    act.target = joint
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    act.set_to_position(kp=kp, kv=kv)
+    act.ctrllimited = True
+    act.ctrlrange = [lo, hi]
+    if force is not None:
+        act.forcelimited = True
+        act.forcerange = [-force, force]
+    return act
+
+
+def collision(geom, contype: int, conaffinity: int):
+    geom.contype = contype
+    geom.conaffinity = conaffinity

@@ -1,0 +1,148 @@
+"""Weaver end effector and the PPP arm that carries it (thesis §6.2.3–6.2.4, Fig. 6.28–6.29).
+
+The weaver frame sits at the knot site: x = centre of the target warp pair,
+y = 0 (warp sheet), z = fell + knot height. Parts, all children of the arm's
+carriage:
+
+* **PPP arm**: three prismatic joints ``arm_x/y/z`` with force-limited
+  position servos; the carriage also carries the *pusher fork* whose two prongs
+  press the collar of the knot down onto the fell.
+* **Warp spreader** (double slider crank, reduced to its outputs): carriage
+  slide ``spreader_reach`` along y and two jaws ``spreader_jl/jr`` along ∓x,
+  coupled by an equality (one crank drives both). Jaws touch warps only.
+* **Two cylindrical knotting fingers**: each a cylindrical pair on an axis
+  parallel to y through the outer gap, at x = ∓finger_axis_x: slide
+  ``finger_{l,r}_slide`` then hinge ``finger_{l,r}_rot``; the gripper tip sits
+  ``finger_arm`` from the axis, pointing outward at rotation 0, so it reaches
+  the presented pile. The two gripper jaws ``finger_{l,r}_jaw`` are coupled by
+  an equality and driven by one actuator ``finger_grip`` (the thesis's single
+  wire motor with a distributing gear).
+* **Pile-end gripper** (slider crank, reduced): slide ``pile_reach`` along y and
+  jaw ``pile_jaw``; it grasps both tails between the warps and pulls back.
+
+Grasping is an equality constraint switched on by the simulator when a jaw
+closes within ``grip_capture`` of the yarn end (see ``knotenv.sim``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+
+from knotenv.config import WarpConfig, WeaverConfig
+from knotenv.model.common import FINGER, PUSHER, RGBA, SPREADER, add_position_actuator, collision
+
+JAW_OPEN = 0.6e-3  # gripper jaw travel, m
+
+ACTUATORS = (
+    "arm_x", "arm_y", "arm_z",
+    "spreader_reach", "spreader_open",
+    "finger_l_slide", "finger_l_rot", "finger_r_slide", "finger_r_rot",
+    "finger_grip", "pile_reach", "pile_grip",
+)
+
+
+def _kv(kp: float, mass: float) -> float:
+    return 2.0 * math.sqrt(kp * mass)
+
+
+def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    w = spec.worldbody
+    gc = 1.0 if cfg.mechanism_gravcomp else 0.0
+    box, cap, sph = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+    slide, hinge = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE
+    r = cfg.arm_range
+
+    # --- PPP arm -----------------------------------------------------------------------------
+    m_car = 0.05
+    bx = w.add_body(name="arm_xb", gravcomp=gc)
+    bx.add_joint(name="arm_x", type=slide, axis=[1, 0, 0], range=[-r, r], damping=0.5)
+    bx.add_geom(type=sph, size=[1e-3, 0, 0], mass=m_car, contype=0, conaffinity=0, group=3)
+    by = bx.add_body(name="arm_yb", gravcomp=gc)
+    by.add_joint(name="arm_y", type=slide, axis=[0, 1, 0], range=[-r, r], damping=0.5)
+    by.add_geom(type=sph, size=[1e-3, 0, 0], mass=m_car, contype=0, conaffinity=0, group=3)
+    car = by.add_body(name="carriage", gravcomp=gc)
+    car.add_joint(name="arm_z", type=slide, axis=[0, 0, 1], range=[-r, r], damping=0.5)
+    car.add_geom(name="carriage_box", type=box, pos=[0, -0.02, 0.02], size=[0.01, 0.004, 0.006], mass=m_car,
+                 rgba=RGBA["mech"], contype=0, conaffinity=0)
+    for side, sx in (("l", -1), ("r", 1)):  # pusher fork prongs in front of each target warp
+        g = car.add_geom(name=f"pusher_{side}", type=box, pos=[sx * warp.pitch / 2, -1.6e-3, 2.2e-3],
+                         size=[0.45e-3, 0.7e-3, 0.5e-3], mass=1e-3, rgba=RGBA["mech"])
+        collision(g, PUSHER, 0)
+    car.add_geom(type=box, pos=[0, -4e-3, 3.2e-3], size=[warp.pitch / 2 + 0.45e-3, 1.5e-3, 0.5e-3], mass=1e-3,
+                 rgba=RGBA["mech"], contype=0, conaffinity=0)
+    for name in ("arm_x", "arm_y", "arm_z"):
+        add_position_actuator(spec, name, name, -r, r, cfg.arm_kp, _kv(cfg.arm_kp, 3 * m_car), cfg.arm_force)
+
+    # --- warp spreader -----------------------------------------------------------------------
+    m_sp = 5e-3
+    lo, hi = cfg.spreader_reach_range
+    sp = car.add_body(name="spreader", pos=[0, 0, cfg.spreader_z - cfg.knot_height], gravcomp=gc)
+    sp.add_joint(name="spreader_reach", type=slide, axis=[0, 1, 0], range=[lo, hi], ref=0.0, damping=0.05)
+    sp.add_geom(type=box, pos=[0, -6e-3, 0], size=[0.6e-3, 4e-3, 0.4e-3], mass=m_sp, rgba=RGBA["spreader"],
+                contype=0, conaffinity=0)
+    olo, ohi = cfg.spreader_open_range
+    for side, sx in (("l", -1), ("r", 1)):
+        jb = sp.add_body(name=f"spreader_j{side}", gravcomp=gc)
+        jb.add_joint(name=f"spreader_j{side}", type=slide, axis=[sx, 0, 0], range=[olo, ohi], damping=0.02)
+        g = jb.add_geom(name=f"spreader_jaw_{side}", type=cap, fromto=[sx * 0.3e-3, 0, -2e-3, sx * 0.3e-3, 0, 2e-3],
+                        size=[0.25e-3, 0, 0], mass=m_sp / 4, rgba=RGBA["spreader"], friction=[0.3, 0.005, 0.0001])
+        collision(g, SPREADER, 0)
+        jb.add_geom(type=box, pos=[sx * 0.3e-3, -3e-3, 0], size=[0.2e-3, 3e-3, 0.3e-3], mass=m_sp / 8,
+                    rgba=RGBA["spreader"], contype=0, conaffinity=0)
+    eq = spec.add_equality(name="spreader_crank", type=mujoco.mjtEq.mjEQ_JOINT, name1="spreader_jr",
+                           name2="spreader_jl")
+    eq.data[0:5] = [0, 1, 0, 0, 0]
+    add_position_actuator(spec, "spreader_reach", "spreader_reach", lo, hi, cfg.spreader_kp,
+                          _kv(cfg.spreader_kp, m_sp), 5.0)
+    add_position_actuator(spec, "spreader_open", "spreader_jl", olo, ohi, cfg.spreader_kp,
+                          _kv(cfg.spreader_kp, m_sp / 2), 5.0)
+
+    # --- cylindrical knotting fingers --------------------------------------------------------
+    m_f = 2e-3
+    slo, shi = cfg.finger_slide_range
+    rlo, rhi = cfg.finger_rot_range
+    arm = cfg.finger_arm
+    for side, sx in (("l", -1), ("r", 1)):
+        fb = car.add_body(name=f"finger_{side}", pos=[sx * cfg.finger_axis_x, cfg.present_y, 0], gravcomp=gc)
+        fb.add_joint(name=f"finger_{side}_slide", type=slide, axis=[0, 1, 0], range=[slo, shi], damping=0.05)
+        fb.add_geom(type=cap, fromto=[0, -0.03, 0, 0, -1e-3, 0], size=[0.4e-3, 0, 0], mass=m_f,
+                    rgba=RGBA["finger"], contype=0, conaffinity=0)
+        rb = fb.add_body(name=f"finger_{side}_arm", gravcomp=gc)
+        # Left hinge about +y, right about −y: positive rotation lifts both tips (mirror pair).
+        rb.add_joint(name=f"finger_{side}_rot", type=hinge, axis=[0, -sx, 0], range=[rlo, rhi], damping=2e-5,
+                     armature=1e-7)
+        rb.add_geom(type=cap, fromto=[0, -1e-3, 0, sx * arm, -1e-3, 0], size=[0.3e-3, 0, 0], mass=m_f / 2,
+                    rgba=RGBA["finger"], contype=0, conaffinity=0)
+        tip = rb.add_body(name=f"finger_{side}_tip", pos=[sx * arm, 0, 0], gravcomp=gc)
+        tip.add_joint(name=f"finger_{side}_jaw", type=slide, axis=[0, 0, 1], range=[0, JAW_OPEN], damping=1e-3)
+        g = tip.add_geom(name=f"finger_{side}_pad", type=sph, pos=[0, -0.9e-3, 0], size=[0.35e-3, 0, 0],
+                         mass=m_f / 4, rgba=RGBA["tip"])
+        collision(g, FINGER, 0)
+        tip.add_site(name=f"finger_{side}_grip", pos=[0, 0, 0], size=[0.3e-3, 0, 0])
+        add_position_actuator(spec, f"finger_{side}_slide", f"finger_{side}_slide", slo, shi, cfg.finger_kp,
+                              _kv(cfg.finger_kp, 2 * m_f), cfg.finger_force)
+        add_position_actuator(spec, f"finger_{side}_rot", f"finger_{side}_rot", rlo, rhi, cfg.finger_rot_kp,
+                              _kv(cfg.finger_rot_kp, m_f * arm**2), 1.0)
+    eq = spec.add_equality(name="finger_gear", type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_r_jaw",
+                           name2="finger_l_jaw")
+    eq.data[0:5] = [0, 1, 0, 0, 0]
+    add_position_actuator(spec, "finger_grip", "finger_l_jaw", 0.0, JAW_OPEN, 50.0, _kv(50.0, m_f / 2), 2.0)
+
+    # --- pile-end gripper --------------------------------------------------------------------
+    m_p = 3e-3
+    plo, phi = cfg.pile_reach_range
+    pb = car.add_body(name="pile", pos=[0, 0, cfg.pile_z - cfg.knot_height], gravcomp=gc)
+    pb.add_joint(name="pile_reach", type=slide, axis=[0, 1, 0], range=[plo, phi], damping=0.05)
+    pb.add_geom(type=box, pos=[0, -5e-3, 1.2e-3], size=[0.5e-3, 4e-3, 0.3e-3], mass=m_p, rgba=RGBA["pile"],
+                contype=0, conaffinity=0)
+    jb = pb.add_body(name="pile_jawb", gravcomp=gc)
+    jb.add_joint(name="pile_jaw", type=slide, axis=[0, 0, 1], range=[0, JAW_OPEN], damping=1e-3)
+    jb.add_geom(type=box, pos=[0, -1e-3, 0.8e-3], size=[1.2e-3, 1e-3, 0.2e-3], mass=m_p / 3, rgba=RGBA["pile"],
+                contype=0, conaffinity=0)
+    jb.add_site(name="pile_grip", pos=[0, 0, 0], size=[0.3e-3, 0, 0])
+    add_position_actuator(spec, "pile_reach", "pile_reach", plo, phi, cfg.pile_kp, _kv(cfg.pile_kp, m_p), 3.0)
+    add_position_actuator(spec, "pile_grip", "pile_jaw", 0.0, JAW_OPEN, 50.0, _kv(50.0, m_p / 3), 2.0)
+    return spec

@@ -1,0 +1,221 @@
+"""Thin simulator wrapper: stepping, state get/set, ``dt``, grasps, instability.
+
+Knows nothing about rewards or observations; the task layer
+(:mod:`knotenv.tasks.knot`) reads the accessors below.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from knotenv.config import KnotEnvConfig
+from knotenv.model import loom, weaver
+from knotenv.model.scene import GRASPS, ScenePose, build_scene
+from knotenv.model.yarn import segment_length
+
+# Grasp equality -> (gripper site, gripper jaw joint, yarn end site)
+_GRASP_SITES = {
+    "grasp_l": ("weaver/finger_l_grip", "weaver/finger_l_jaw", "yarn/end0"),
+    "grasp_r": ("weaver/finger_r_grip", "weaver/finger_l_jaw", "yarn/end1"),
+    "pile_0": ("weaver/pile_grip", "weaver/pile_jaw", "yarn/end0"),
+    "pile_1": ("weaver/pile_grip", "weaver/pile_jaw", "yarn/end1"),
+}
+
+
+class Simulator:
+    """Owns one MjModel/MjData. ``dt`` is the control period (timestep × frame_skip)."""
+
+    def __init__(self, cfg: KnotEnvConfig, pose: ScenePose | None = None):
+        self.cfg = cfg
+        self.spec = build_scene(cfg, pose)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        name = mujoco.mj_name2id
+        self.frame_skip = cfg.sim.frame_skip
+        self.actuator_names = tuple(f"weaver/{a}" for a in weaver.ACTUATORS)
+        self.act_ids = np.array([name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in self.actuator_names])
+        self.ctrl_lo = m.actuator_ctrlrange[self.act_ids, 0].copy()
+        self.ctrl_hi = m.actuator_ctrlrange[self.act_ids, 1].copy()
+        self.act_joint_qpos = m.jnt_qposadr[m.actuator_trnid[self.act_ids, 0]]
+        self.act_joint_dof = m.jnt_dofadr[m.actuator_trnid[self.act_ids, 0]]
+        n = cfg.yarn.segments
+        self.yarn_geoms = np.array([name(m, mujoco.mjtObj.mjOBJ_GEOM, f"yarn/yg{i}") for i in range(n)])
+        self.yarn_bodies = m.geom_bodyid[self.yarn_geoms]
+        self.yarn_signs = np.ones((n, 1))
+        self.half_seg = segment_length(cfg.yarn) / 2
+        self.n_warps = 2 * cfg.warp.n_neighbours + 2
+        self.target_warps = loom.target_indices(cfg.warp)
+        self.warp_geoms = []
+        for k in range(self.n_warps):
+            nseg = cfg.warp.target_segments if k in self.target_warps else cfg.warp.neighbour_segments
+            self.warp_geoms.append(np.array([name(m, mujoco.mjtObj.mjOBJ_GEOM, f"loom/w{k}_g{s}") for s in range(nseg)]))
+        self.warp_points_m = cfg.warp.target_segments + 1
+        self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
+        self.grasps = {}
+        for eqname, _, _ in GRASPS:
+            site, jaw, end = _GRASP_SITES[eqname]
+            self.grasps[eqname] = (
+                name(m, mujoco.mjtObj.mjOBJ_EQUALITY, eqname),
+                name(m, mujoco.mjtObj.mjOBJ_SITE, site),
+                m.jnt_qposadr[name(m, mujoco.mjtObj.mjOBJ_JOINT, jaw)],
+                name(m, mujoco.mjtObj.mjOBJ_SITE, end),
+            )
+        self.jaw_open = weaver.JAW_OPEN
+        self.unstable = False
+        self.max_qacc = cfg.sim.max_qacc
+        self.ctrl_default = self.home_ctrl()
+        self.reset()
+        self._calibrate_axes()
+
+    def _calibrate_axes(self):
+        """Capsule frames from ``fromto`` may point either way; fix the signs once at rest."""
+        d = self.data
+        c = d.geom_xpos[self.yarn_geoms]
+        ax = d.geom_xmat[self.yarn_geoms][:, 2::3]
+        fwd = np.vstack([c[1:] - c[:-1], c[-1:] - c[-2:-1]])
+        self.yarn_signs = np.sign(np.sum(ax * fwd, axis=1))[:, None]
+        self.warp_signs = [np.sign(d.geom_xmat[g][:, 8])[:, None] for g in self.warp_geoms]
+
+    # ------------------------------------------------------------------ time and state
+    @property
+    def timestep(self) -> float:
+        return self.model.opt.timestep
+
+    @property
+    def dt(self) -> float:
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def home_ctrl(self) -> np.ndarray:
+        """Actuator targets at rest: every joint at 0, grippers open, spreader and pile gripper parked."""
+        c = np.clip(np.zeros(len(self.act_ids)), self.ctrl_lo, self.ctrl_hi)
+        for i, a in enumerate(weaver.ACTUATORS):
+            if a in ("finger_grip", "pile_grip"):
+                c[i] = self.ctrl_hi[i]
+            if a in ("spreader_reach", "pile_reach", "spreader_open"):
+                c[i] = self.ctrl_lo[i]
+        return c
+
+    def reset(self):
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.act_joint_qpos] = self.ctrl_default
+        d.ctrl[:] = 0.0
+        d.ctrl[self.act_ids] = self.ctrl_default
+        for eq_id, *_ in self.grasps.values():
+            d.eq_active[eq_id] = 0
+        mujoco.mj_forward(m, d)
+        self.unstable = False
+
+    _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+    def get_state(self) -> dict:
+        size = mujoco.mj_stateSize(self.model, self._STATE)
+        x = np.empty(size)
+        mujoco.mj_getState(self.model, self.data, x, self._STATE)
+        return {"x": x, "eq_data": self.model.eq_data.copy()}
+
+    def set_state(self, state: dict):
+        self.model.eq_data[:] = state["eq_data"]
+        mujoco.mj_setState(self.model, self.data, state["x"], self._STATE)
+        mujoco.mj_forward(self.model, self.data)
+        self.unstable = False
+
+    # ------------------------------------------------------------------ stepping
+    def set_ctrl(self, targets: np.ndarray):
+        self.data.ctrl[self.act_ids] = np.clip(targets, self.ctrl_lo, self.ctrl_hi)
+
+    def step(self, n: int | None = None) -> bool:
+        """Advance ``n`` physics steps (default ``frame_skip``). Returns False if it went unstable."""
+        if self.unstable:
+            return False
+        m, d = self.model, self.data
+        self.update_grasps()
+        for _ in range(self.frame_skip if n is None else n):
+            mujoco.mj_step(m, d)
+        if not self._finite():
+            self.unstable = True
+        return not self.unstable
+
+    def _finite(self) -> bool:
+        d = self.data
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            return False
+        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.abs(d.qacc).max() < self.max_qacc)
+
+    # ------------------------------------------------------------------ grasps
+    def update_grasps(self):
+        """Close a grasp when its jaw closes near the yarn end; open it when the jaw opens."""
+        m, d = self.model, self.data
+        cap = self.cfg.weaver.grip_capture
+        for eq_id, site, jaw_q, end in self.grasps.values():
+            jaw = d.qpos[jaw_q]
+            if d.eq_active[eq_id]:
+                if jaw > 0.5 * self.jaw_open:
+                    d.eq_active[eq_id] = 0
+                continue
+            if jaw < 0.3 * self.jaw_open and np.linalg.norm(d.site_xpos[site] - d.site_xpos[end]) < cap:
+                yb = m.site_bodyid[end]
+                gb = m.site_bodyid[site]
+                m.eq_data[eq_id, 0:3] = m.site_pos[end]
+                p = d.site_xpos[end]
+                m.eq_data[eq_id, 3:6] = d.xmat[gb].reshape(3, 3).T @ (p - d.xpos[gb])
+                d.eq_active[eq_id] = 1
+                del yb
+
+    def grasp_active(self) -> dict[str, bool]:
+        return {k: bool(self.data.eq_active[v[0]]) for k, v in self.grasps.items()}
+
+    # ------------------------------------------------------------------ accessors
+    def yarn_points(self) -> np.ndarray:
+        """(N+1, 3) yarn centre-line in world metres, from end 0 to end 1."""
+        d = self.data
+        c = d.geom_xpos[self.yarn_geoms]
+        ax = d.geom_xmat[self.yarn_geoms][:, 2::3] * self.yarn_signs  # capsule axis, in yarn order
+        pts = np.empty((len(c) + 1, 3))
+        pts[:-1] = c - ax * self.half_seg
+        pts[-1] = c[-1] + ax[-1] * self.half_seg
+        return pts
+
+    def warp_points(self) -> np.ndarray:
+        """(W, M, 3) warp centre-lines, bottom to top, each resampled to M points."""
+        d = self.data
+        out = np.empty((self.n_warps, self.warp_points_m, 3))
+        t = np.linspace(0.0, 1.0, self.warp_points_m)
+        for k, g in enumerate(self.warp_geoms):
+            c = d.geom_xpos[g]
+            ax = d.geom_xmat[g][:, 2::3] * self.warp_signs[k]
+            h = self.model.geom_size[g, 1][:, None]
+            pts = np.vstack([c - ax * h, c[-1:] + ax[-1:] * h[-1:]])
+            if len(pts) == self.warp_points_m:
+                out[k] = pts
+            else:
+                s = np.linspace(0.0, 1.0, len(pts))
+                out[k] = np.stack([np.interp(t, s, pts[:, i]) for i in range(3)], axis=1)
+        return out
+
+    def warp_tensions(self) -> np.ndarray:
+        """(W,) tension of each warp, N: magnitude of the force at its top pin."""
+        d = self.data
+        sel = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        ids = d.efc_id[sel]
+        f = d.efc_force[sel]
+        out = np.zeros(self.n_warps)
+        for k, eq in enumerate(self.pin_eqs):
+            rows = f[ids == eq]
+            out[k] = float(np.linalg.norm(rows)) if len(rows) else 0.0
+        return out
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self.act_joint_qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self.act_joint_dof].copy()
+
+    def site(self, name: str) -> np.ndarray:
+        return self.data.site(name).xpos.copy()

@@ -1,0 +1,202 @@
+"""Topology of a pile yarn around two target warps (pure numpy).
+
+Frame: warps run roughly along +z, the warp sheet is the plane y = 0, the
+weaver and the pile face are at -y (front), +x is the weaver's right. A yarn is
+an (N, 3) polyline ordered from end 0 ("tail 0") to end 1; a warp is an (M, 3)
+polyline (M >= 2, any z order). Yarn points are always compared with the warp
+at the *same z* (warp x(z), y(z) linearly interpolated, clamped to its ends).
+
+Winding: ``winding_turns`` sums the wrapped increments of atan2(dy, dx) of the
+yarn relative to the warp, so +1 is one counter-clockwise turn seen from +z.
+For the ideal symmetric knot traced tail 0 -> tail 1 (back through the gap,
+left behind L, right in front of both, behind R leftwards, forward through the
+gap) this gives (+1, +1); reversing the yarn gives (-1, -1).
+
+Crossing word: project onto the xz warp plane and walk the yarn. Each time
+the sign of yarn_x - warp_x(z) changes (0 counts as positive) a crossing
+``<warp>-<side><direction>`` is emitted: warp "L"/"R", side "over" when the
+yarn is in front of the warp there (yarn y < warp y) else "under", direction
+"→" when x increases (yarn moves right), "←" otherwise. Crossings are ordered
+along the yarn. The reduced word cancels adjacent pairs on the same warp with
+the same side and opposite directions (a wiggle back across a warp).
+
+Reading the yarn the other way reverses the word and flips every direction
+(``reverse_word``); mirroring x -> -x swaps L/R and flips every direction
+(``mirror_word``). Classes (on the reduced word):
+
+* symmetric (Ghiordes): ``L-under←, L-over→, R-over→, R-under←`` or its
+  reverse ``R-under→, R-over←, L-over←, L-under→``; both tails between warps.
+* asymmetric (Persian): ``L-under←, L-over→, R-under→``, its mirror
+  ``R-under→, R-over←, L-under←`` and the reverses of both; exactly one tail
+  between the warps.
+* none: anything else (drape, U behind both, hook on one warp, empty, ...).
+
+Note: the tail positions are implied by the word (each crossing flips the
+side of one warp), so the tail test only matters in degenerate cases such as
+a tail lying exactly on a warp line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+RIGHTWARD, LEFTWARD = "→", "←"
+_FLIP = {RIGHTWARD: LEFTWARD, LEFTWARD: RIGHTWARD}
+_SWAP = {"L": "R", "R": "L"}
+
+
+class Crossing(NamedTuple):
+    """One crossing of the yarn over/under a warp in the front projection."""
+
+    warp: str  # "L" or "R"
+    side: str  # "over" (yarn in front, -y) or "under" (yarn behind)
+    direction: str  # "→" (x increasing) or "←"
+
+    def __str__(self) -> str:
+        return f"{self.warp}-{self.side}{self.direction}"
+
+    @classmethod
+    def parse(cls, text: str) -> Crossing:
+        """Inverse of ``str``: ``Crossing.parse("L-under←")``."""
+        text = text.strip()
+        warp, rest = text.split("-", 1)
+        return cls(warp, rest[:-1], rest[-1])
+
+
+def parse_word(text: str) -> list[Crossing]:
+    """Parse ``"L-under←, L-over→"`` into a list of crossings."""
+    return [Crossing.parse(s) for s in text.split(",") if s.strip()]
+
+
+def word_str(word: Iterable[Crossing]) -> str:
+    """Render a word as ``"L-under←, L-over→, ..."``."""
+    return ", ".join(str(c) for c in word)
+
+
+def reverse_word(word: Sequence[Crossing]) -> list[Crossing]:
+    """The word of the same yarn traversed from the other end."""
+    return [Crossing(c.warp, c.side, _FLIP[c.direction]) for c in reversed(word)]
+
+
+def mirror_word(word: Sequence[Crossing]) -> list[Crossing]:
+    """The word of the yarn mirrored x -> -x (L and R swap roles)."""
+    return [Crossing(_SWAP[c.warp], c.side, _FLIP[c.direction]) for c in word]
+
+
+def reduce_word(word: Iterable[Crossing]) -> list[Crossing]:
+    """Cancel adjacent same-warp, same-side, opposite-direction pairs."""
+    out: list[Crossing] = []
+    for c in word:
+        if out and out[-1] == Crossing(c.warp, c.side, _FLIP[c.direction]):
+            out.pop()
+        else:
+            out.append(c)
+    return out
+
+
+_SYM = parse_word("L-under←, L-over→, R-over→, R-under←")
+_ASYM = parse_word("L-under←, L-over→, R-under→")
+SYMMETRIC_WORDS = frozenset({tuple(_SYM), tuple(reverse_word(_SYM))})
+ASYMMETRIC_WORDS = frozenset(
+    tuple(w) for a in (_ASYM, mirror_word(_ASYM)) for w in (a, reverse_word(a))
+)
+
+
+def _points(a: np.ndarray) -> np.ndarray:
+    p = np.asarray(a, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"expected an (N, 3) polyline, got shape {p.shape}")
+    return p
+
+
+def warp_xy(warp: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Warp x(z), y(z) at the given heights (linear, clamped to the ends)."""
+    w = _points(warp)
+    w = w[np.argsort(w[:, 2], kind="stable")]
+    return np.interp(z, w[:, 2], w[:, 0]), np.interp(z, w[:, 2], w[:, 1])
+
+
+def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> float:
+    """Signed turns of ``curve`` around ``warp`` (CCW seen from +z positive)."""
+    c = _points(curve)
+    if closed:
+        c = np.vstack([c, c[:1]])
+    if len(c) < 2:
+        return 0.0
+    wx, wy = warp_xy(warp, c[:, 2])
+    ang = np.arctan2(c[:, 1] - wy, c[:, 0] - wx)
+    da = (np.diff(ang) + np.pi) % (2.0 * np.pi) - np.pi
+    return float(da.sum() / (2.0 * np.pi))
+
+
+def crossings(
+    yarn: np.ndarray,
+    left_warp: np.ndarray,
+    right_warp: np.ndarray,
+    reduce: bool = True,
+) -> list[Crossing]:
+    """Crossing word of ``yarn`` with the two warps in the front projection."""
+    y = _points(yarn)
+    keys: list[np.ndarray] = []
+    items: list[Crossing] = []
+    for name, warp in (("L", left_warp), ("R", right_warp)):
+        wx, _ = warp_xy(warp, y[:, 2])
+        d = y[:, 0] - wx
+        pos = d >= 0.0  # a point exactly on the warp line counts as right of it
+        idx = np.flatnonzero(pos[:-1] != pos[1:])
+        if idx.size == 0:
+            continue
+        t = d[idx] / (d[idx] - d[idx + 1])
+        p = y[idx] + t[:, None] * (y[idx + 1] - y[idx])
+        _, wy = warp_xy(warp, p[:, 2])
+        for front, right in zip(p[:, 1] < wy, pos[idx + 1], strict=True):
+            side = "over" if front else "under"
+            items.append(Crossing(name, side, RIGHTWARD if right else LEFTWARD))
+        keys.append(idx + t)
+    if not items:
+        return []
+    order = np.argsort(np.concatenate(keys), kind="stable")
+    word = [items[i] for i in order]
+    return reduce_word(word) if reduce else word
+
+
+def _n_tails_between(yarn: np.ndarray, left_warp, right_warp) -> int:
+    ends = _points(yarn)[[0, -1]]
+    lx, _ = warp_xy(left_warp, ends[:, 2])
+    rx, _ = warp_xy(right_warp, ends[:, 2])
+    return int(np.count_nonzero((ends[:, 0] > lx) & (ends[:, 0] < rx)))
+
+
+def tails_between(yarn: np.ndarray, left_warp, right_warp) -> bool:
+    """Both yarn end points strictly between the warps in x (at their z)."""
+    return _n_tails_between(yarn, left_warp, right_warp) == 2
+
+
+def _class_of(word: Sequence[Crossing], n_between: int) -> str:
+    key = tuple(word)
+    if key in SYMMETRIC_WORDS and n_between == 2:
+        return "symmetric"
+    if key in ASYMMETRIC_WORDS and n_between == 1:
+        return "asymmetric"
+    return "none"
+
+
+def classify(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray) -> str:
+    """Return "symmetric", "asymmetric" or "none" (see module docstring)."""
+    word = crossings(yarn, left_warp, right_warp)
+    return _class_of(word, _n_tails_between(yarn, left_warp, right_warp))
+
+
+def analyze(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray) -> dict:
+    """Class, reduced word (strings), wraps (L, R) and the tail condition."""
+    word = crossings(yarn, left_warp, right_warp)
+    n_between = _n_tails_between(yarn, left_warp, right_warp)
+    return {
+        "knot_class": _class_of(word, n_between),
+        "word": [str(c) for c in word],
+        "wraps": (winding_turns(yarn, left_warp), winding_turns(yarn, right_warp)),
+        "tails_between": n_between == 2,
+    }
