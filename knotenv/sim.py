@@ -11,6 +11,7 @@ import numpy as np
 
 from knotenv.config import KnotEnvConfig
 from knotenv.model import loom, weaver
+from knotenv.model.posing import inverted_u, pose_yarn
 from knotenv.model.scene import GRASPS, ScenePose, build_scene
 from knotenv.model.yarn import segment_length
 
@@ -28,7 +29,8 @@ class Simulator:
 
     def __init__(self, cfg: KnotEnvConfig, pose: ScenePose | None = None):
         self.cfg = cfg
-        self.spec = build_scene(cfg, pose)
+        self.pose = pose or ScenePose()
+        self.spec = build_scene(cfg, self.pose)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -62,6 +64,7 @@ class Simulator:
                 m.jnt_qposadr[name(m, mujoco.mjtObj.mjOBJ_JOINT, jaw)],
                 name(m, mujoco.mjtObj.mjOBJ_SITE, end),
             )
+        self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
         self.jaw_open = weaver.JAW_OPEN
         self.unstable = False
         self.max_qacc = cfg.sim.max_qacc
@@ -109,8 +112,32 @@ class Simulator:
         d.ctrl[self.act_ids] = self.ctrl_default
         for eq_id, *_ in self.grasps.values():
             d.eq_active[eq_id] = 0
+        self._present_pile()
         mujoco.mj_forward(m, d)
         self.unstable = False
+
+    def presented_points(self) -> np.ndarray:
+        """Centre-line of the pile as the pile preparation system presents it (inverted U)."""
+        c, w = self.cfg, self.cfg.weaver
+        center = np.array([0.0, w.present_y, c.fell.z_top + w.knot_height]) + np.asarray(self.pose.yarn_offset)
+        return inverted_u(c.yarn.length, c.yarn.segments, w.present_half_width, w.present_bend, center,
+                          self.pose.yarn_yaw)
+
+    def _present_pile(self):
+        """Shape the yarn and let the pile handler hold it at both ends and the middle."""
+        m, d = self.model, self.data
+        pose_yarn(m, d, self.presented_points())
+        mujoco.mj_kinematics(m, d)
+        n = self.cfg.yarn.segments
+        for key, eq in self.handlers.items():
+            if key == "mid":
+                body, local = self.yarn_bodies[n // 2], np.zeros(3)
+            else:
+                site = m.site(f"yarn/end{key}").id
+                body, local = m.site_bodyid[site], m.site_pos[site]
+            m.eq_data[eq, 0:3] = local
+            m.eq_data[eq, 3:6] = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+            d.eq_active[eq] = 1
 
     _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -167,6 +194,16 @@ class Simulator:
                 m.eq_data[eq_id, 3:6] = d.xmat[gb].reshape(3, 3).T @ (p - d.xpos[gb])
                 d.eq_active[eq_id] = 1
                 del yb
+        # Hand-over: the pile handler lets go of an end once a knotting gripper holds it.
+        ga = d.eq_active
+        gl, gr = self.grasps["grasp_l"][0], self.grasps["grasp_r"][0]
+        if ga[gl]:
+            ga[self.handlers["0"]] = 0
+        if ga[gr]:
+            ga[self.handlers["1"]] = 0
+        # It keeps the middle (the future collar) in place until the pile-end gripper holds both tails.
+        if ga[self.grasps["pile_0"][0]] and ga[self.grasps["pile_1"][0]]:
+            ga[self.handlers["mid"]] = 0
 
     def grasp_active(self) -> dict[str, bool]:
         return {k: bool(self.data.eq_active[v[0]]) for k, v in self.grasps.items()}

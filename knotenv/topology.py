@@ -31,6 +31,11 @@ Reading the yarn the other way reverses the word and flips every direction
   between the warps.
 * none: anything else (drape, U behind both, hook on one warp, empty, ...).
 
+Loose tails: ``classify``/``analyze`` first cut each tail where it comes out of
+the knot (the last point, walking in from the end, within ``TAIL_CLEARANCE`` of a
+warp's plane; tails further in front are loose pile, not interlaced), so a
+free end flopping across the front of a warp does not change the class.
+
 Note: the tail positions are implied by the word (each crossing flips the
 side of one warp), so the tail test only matters in degenerate cases such as
 a tail lying exactly on a warp line.
@@ -132,14 +137,44 @@ def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> 
     return float(da.sum() / (2.0 * np.pi))
 
 
+TAIL_CLEARANCE = 2e-3  # m; a crossing this far in front of the warp, on a loose tail, is not interlaced
+
+
+def _tail_span(yarn: np.ndarray, left_warp, right_warp, clearance: float | None) -> tuple[int, int]:
+    """Indices (first, last) of the yarn part that is in the knot: tails beyond it lie loose in front.
+
+    Walking in from each end, the tail "comes out" of the knot at the first point that is
+    within ``clearance`` of either target warp's plane in y (or behind it).
+    """
+    n = len(yarn)
+    if clearance is None:
+        return 0, n - 1
+    near = np.zeros(n, dtype=bool)
+    for warp in (left_warp, right_warp):
+        _, wy = warp_xy(warp, yarn[:, 2])
+        near |= yarn[:, 1] > wy - clearance
+    idx = np.flatnonzero(near)
+    if idx.size == 0:
+        return 0, n - 1
+    return int(idx[0]), int(idx[-1])
+
+
 def crossings(
     yarn: np.ndarray,
     left_warp: np.ndarray,
     right_warp: np.ndarray,
     reduce: bool = True,
+    tail_clearance: float | None = None,
 ) -> list[Crossing]:
-    """Crossing word of ``yarn`` with the two warps in the front projection."""
+    """Crossing word of ``yarn`` with the two warps in the front projection.
+
+    With ``tail_clearance`` set, the loose tails (the parts beyond where each tail comes
+    out of the knot, all further than ``tail_clearance`` in front of the warps) are left
+    out: a free end lying across the front of a warp is not interlaced with it.
+    """
     y = _points(yarn)
+    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    y = y[a : b + 1]
     keys: list[np.ndarray] = []
     items: list[Crossing] = []
     for name, warp in (("L", left_warp), ("R", right_warp)):
@@ -163,16 +198,37 @@ def crossings(
     return reduce_word(word) if reduce else word
 
 
-def _n_tails_between(yarn: np.ndarray, left_warp, right_warp) -> int:
-    ends = _points(yarn)[[0, -1]]
+def knot_span(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE) -> tuple[int, int]:
+    """Index range (first, last) of the yarn points that are interlaced with the warps.
+
+    From the segment of the first crossing to the segment after the last one, within
+    the part of the yarn that is not loose tail. ``(0, N-1)`` when there is no crossing.
+    """
+    y = _points(yarn)
+    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    seg = y[a : b + 1]
+    idx = []
+    for warp in (left_warp, right_warp):
+        wx, _ = warp_xy(warp, seg[:, 2])
+        pos = seg[:, 0] - wx >= 0.0
+        idx.extend(np.flatnonzero(pos[:-1] != pos[1:]).tolist())
+    if not idx:
+        return 0, len(y) - 1
+    return a + min(idx), min(len(y) - 1, a + max(idx) + 1)
+
+
+def _n_tails_between(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = None) -> int:
+    y = _points(yarn)
+    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    ends = y[[a, b]]
     lx, _ = warp_xy(left_warp, ends[:, 2])
     rx, _ = warp_xy(right_warp, ends[:, 2])
     return int(np.count_nonzero((ends[:, 0] > lx) & (ends[:, 0] < rx)))
 
 
-def tails_between(yarn: np.ndarray, left_warp, right_warp) -> bool:
-    """Both yarn end points strictly between the warps in x (at their z)."""
-    return _n_tails_between(yarn, left_warp, right_warp) == 2
+def tails_between(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE) -> bool:
+    """Both tails come out strictly between the warps in x (at their z)."""
+    return _n_tails_between(yarn, left_warp, right_warp, tail_clearance) == 2
 
 
 def _class_of(word: Sequence[Crossing], n_between: int) -> str:
@@ -184,16 +240,18 @@ def _class_of(word: Sequence[Crossing], n_between: int) -> str:
     return "none"
 
 
-def classify(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray) -> str:
+def classify(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray,
+             tail_clearance: float | None = TAIL_CLEARANCE) -> str:
     """Return "symmetric", "asymmetric" or "none" (see module docstring)."""
-    word = crossings(yarn, left_warp, right_warp)
-    return _class_of(word, _n_tails_between(yarn, left_warp, right_warp))
+    word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance)
+    return _class_of(word, _n_tails_between(yarn, left_warp, right_warp, tail_clearance))
 
 
-def analyze(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray) -> dict:
+def analyze(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray,
+            tail_clearance: float | None = TAIL_CLEARANCE) -> dict:
     """Class, reduced word (strings), wraps (L, R) and the tail condition."""
-    word = crossings(yarn, left_warp, right_warp)
-    n_between = _n_tails_between(yarn, left_warp, right_warp)
+    word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance)
+    n_between = _n_tails_between(yarn, left_warp, right_warp, tail_clearance)
     return {
         "knot_class": _class_of(word, n_between),
         "word": [str(c) for c in word],

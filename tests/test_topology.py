@@ -331,8 +331,23 @@ def test_tails_between_and_tail_requirement():
     bad = sym.copy()
     bad[0, 0] = -pitch / 2
     assert word_str(crossings(bad, left, right)) == SYM_WORD
-    assert not tails_between(bad, left, right)
-    assert classify(bad, left, right) == "none"
+    assert not tails_between(bad, left, right, tail_clearance=None)
+    assert classify(bad, left, right, tail_clearance=None) == "none"
+
+
+def test_loose_tail_flopping_across_a_warp_in_front_keeps_the_class():
+    """A free end far in front of the warps that swings across one is not interlaced."""
+    pitch = 2.5e-3
+    left, right = warps(pitch)
+    sym = knot("sym", pitch, tail="-y")
+    flop = sym.copy()
+    # swing the last points of tail 0 (all far in front) out past the left warp
+    far = np.flatnonzero(flop[:, 1] < -3e-3)
+    head = far[far < len(flop) // 2]
+    assert head.size >= 2
+    flop[head[: max(1, head.size // 2)], 0] = -2 * pitch
+    assert classify(flop, left, right, tail_clearance=None) == "none"
+    assert classify(flop, left, right) == "symmetric"
 
 
 def test_analyze():

@@ -61,7 +61,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None) -> mujoco.MjSpec:
                               friction=[cfg.friction, 0.005, 0.0001])
             collision(g, WARP, SPREADER)
             parent = body
-        parent.add_site(name=f"w{k}_top", pos=[0, 0, seg])
+        parent.add_site(name=f"w{k}_top", pos=[0, 0, seg], size=[2e-4, 0, 0], group=3)
         eq = spec.add_equality(name=f"w{k}_pin", type=mujoco.mjtEq.mjEQ_CONNECT,
                                objtype=mujoco.mjtObj.mjOBJ_BODY, name1=f"w{k}_s{nseg - 1}", name2="world")
         eq.data[0:3] = [0, 0, seg]

@@ -16,12 +16,14 @@ import numpy as np
 from knotenv.config import KnotEnvConfig
 from knotenv.model import loom, weaver, yarn
 
+# The pile handler (Fig. 6.17) holds the presented pile at its ends and middle until the
+# knotting grippers take it: connect equalities ``handler_0/1/mid`` to the world, set at reset.
 # (equality name, gripper site body, yarn segment index (0 or -1))
 GRASPS = (
     ("grasp_l", "weaver/finger_l_tip", 0),
     ("grasp_r", "weaver/finger_r_tip", -1),
-    ("pile_0", "weaver/pile_jawb", 0),
-    ("pile_1", "weaver/pile_jawb", -1),
+    ("pile_0", "weaver/pile", 0),
+    ("pile_1", "weaver/pile", -1),
 )
 
 
@@ -73,6 +75,12 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
                             name1=f"yarn/seg{idx}", name2=body)
         eq.active = False
         eq.solref = [cfg.weaver.grip_solref, 1.0]
+    m = n // 2
+    for name, idx in (("handler_0", 0), ("handler_1", n - 1), ("handler_mid", m)):
+        eq = s.add_equality(name=name, type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                            name1=f"yarn/seg{idx}", name2="world")
+        eq.active = True
+        eq.solref = [cfg.weaver.grip_solref, 1.0]
     for side, idx in (("l", 0), ("r", n - 1)):
         for j in (idx, idx + (1 if idx == 0 else -1)):
             s.add_exclude(bodyname1=f"weaver/finger_{side}_tip", bodyname2=f"yarn/seg{j}")
@@ -81,10 +89,11 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
 
 def _cameras(s: mujoco.MjSpec, cfg: KnotEnvConfig):
     z = cfg.fell.z_top + cfg.weaver.knot_height
-    d = 0.05
-    s.worldbody.add_camera(name="front", pos=[0, -d, z], xyaxes=[1, 0, 0, 0, 0, 1], fovy=30)
-    s.worldbody.add_camera(name="side", pos=[d, 0, z], xyaxes=[0, 1, 0, 0, 0, 1], fovy=30)
-    s.worldbody.add_camera(name="top", pos=[0, 0, z + d], xyaxes=[1, 0, 0, 0, 1, 0], fovy=30)
+    d = 0.06
+    zc = z + 0.004
+    s.worldbody.add_camera(name="front", pos=[0, -d, zc], xyaxes=[1, 0, 0, 0, 0, 1], fovy=22)
+    s.worldbody.add_camera(name="side", pos=[d, 0, zc], xyaxes=[0, 1, 0, 0, 0, 1], fovy=22)
+    s.worldbody.add_camera(name="top", pos=[0, 0, z + 0.025], xyaxes=[1, 0, 0, 0, 1, 0], fovy=40)
     s.worldbody.add_camera(name="closeup", pos=[0.012, -0.03, z + 0.012], xyaxes=[0.93, 0.37, 0, -0.1, 0.25, 0.96],
                            fovy=30)
 

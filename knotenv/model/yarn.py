@@ -48,7 +48,7 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
         b.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, stiffness=k, damping=cfg.damping)
         _add_capsule(b, i, seg, mass, cfg, forward=True)
         parent = b
-    parent.add_site(name="end1", pos=[seg, 0, 0])
+    parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
     parent = root
     for i in range(m - 1, -1, -1):  # backward branch toward end 0; body frame at P_{i+1}, pointing to P_i
         b = parent.add_body(name=f"seg{i}", pos=[0, 0, 0] if i == m - 1 else [seg, 0, 0],
@@ -56,7 +56,7 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
         b.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, stiffness=k, damping=cfg.damping)
         _add_capsule(b, i, seg, mass, cfg, forward=False)
         parent = b
-    parent.add_site(name="end0", pos=[seg, 0, 0])
+    parent.add_site(name="end0", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
     if cfg.self_collision:
         for i in range(n):
             for j in range(i + 2, min(n, i + cfg.self_exclude + 1)):

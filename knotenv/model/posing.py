@@ -1,0 +1,82 @@
+"""Set a capsule chain's joint angles so its centre-line follows a given polyline.
+
+Used to present the pile in the shape the pile preparation system hands over
+(an inverted U in front of the target warps, see docs/model.md). Pure
+kinematics on top of the compiled model: no stepping.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+
+def _min_rot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation matrix taking unit vector a onto unit vector b along the shortest arc."""
+    v = np.cross(a, b)
+    c = float(np.dot(a, b))
+    if c < -1 + 1e-12:  # opposite: rotate π about any axis ⟂ a
+        axis = np.cross(a, [0, 0, 1.0])
+        if np.linalg.norm(axis) < 1e-9:
+            axis = np.cross(a, [0, 1.0, 0])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+def _quat(mat: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, mat.reshape(-1))
+    return q
+
+
+def pose_yarn(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, prefix: str = "yarn/"):
+    """Write qpos for the two-branch yarn chain of :mod:`knotenv.model.yarn` to follow ``points`` (N+1, 3)."""
+    n = len(points) - 1
+    m = n // 2
+    u = np.diff(points, axis=0)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    ex = np.array([1.0, 0, 0])
+
+    def jadr(i):
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yj{i}")
+        return model.jnt_qposadr[j]
+
+    free = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yarn_free")]
+    r_root = _min_rot(ex, u[m])
+    data.qpos[free : free + 3] = points[m]
+    data.qpos[free + 3 : free + 7] = _quat(r_root)
+    r_parent = r_root
+    for i in range(m + 1, n):
+        r_i = _min_rot(r_parent @ ex, u[i]) @ r_parent
+        data.qpos[jadr(i) : jadr(i) + 4] = _quat(r_parent.T @ r_i)
+        r_parent = r_i
+    flip = np.diag([-1.0, -1.0, 1.0])  # the first backward body's fixed 180° yaw
+    r_parent = r_root @ flip
+    for i in range(m - 1, -1, -1):
+        r_i = _min_rot(r_parent @ ex, -u[i]) @ r_parent
+        data.qpos[jadr(i) : jadr(i) + 4] = _quat(r_parent.T @ r_i)
+        r_parent = r_i
+
+
+def inverted_u(length: float, n: int, half_width: float, bend_radius: float, center, yaw: float = 0.0) -> np.ndarray:
+    """(n+1, 3) points of an inverted U: a straight base of width 2*half_width along x, legs rising along +z."""
+    s = np.linspace(-length / 2, length / 2, n + 1)
+    pts = np.zeros((n + 1, 3))
+    straight = half_width - bend_radius
+    arc = np.pi / 2 * bend_radius
+    for k, si in enumerate(s):
+        a = abs(si)
+        sign = 1.0 if si >= 0 else -1.0
+        if a <= straight:
+            x, z = a, 0.0
+        elif a <= straight + arc:
+            phi = (a - straight) / bend_radius
+            x, z = straight + bend_radius * np.sin(phi), bend_radius * (1 - np.cos(phi))
+        else:
+            x, z = half_width, bend_radius + (a - straight - arc)
+        pts[k] = [sign * x, 0.0, z]
+    c, sn = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
+    return pts @ rot.T + np.asarray(center)

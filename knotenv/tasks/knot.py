@@ -1,0 +1,302 @@
+"""The knot task: ``knotenv/SymmetricKnot-v0`` and ``knotenv/AsymmetricKnot-v0``.
+
+Observation: a flat float32 vector with a named layout (``env.unwrapped.obs_layout``,
+field name → slice; ``env.unwrapped.decode_obs(obs)`` gives the fields in SI units).
+Positions are in millimetres relative to the knot site (centre of the target
+pair, on the warp sheet, at the knot height); joint positions are normalized to
+[-1, 1] over each actuator's range.
+
+=================  =====  ==========================================================
+field              size   meaning
+=================  =====  ==========================================================
+joint_pos          12     actuated joint positions, normalized to [-1, 1] (order: ACTUATORS)
+joint_vel          12     actuated joint velocities, in range-widths per second / 10
+yarn_keypoints     3K     K points along the yarn centre-line, end 0 first, mm
+warp_left          3M     M points along the left target warp, bottom first, mm
+warp_right         3M     M points along the right target warp, mm
+grip_state         4      grasp active: left finger, right finger, pile end 0, pile end 1
+wraps              2      signed winding turns around the left and right target warp
+time               1      sim time / time limit
+=================  =====  ==========================================================
+
+Action: ``Box(-1, 1, (12,))``, absolute position targets over each actuator's
+range (``-1`` = low end, ``+1`` = high end), in the order of
+:data:`knotenv.model.weaver.ACTUATORS`. For the two grip actuators
+(``finger_grip``, ``pile_grip``) ``+1`` closes and ``-1`` opens.
+
+Episode: terminates on verified success (the env runs the pull test itself once
+every gripper has let go and the target knot is seated and still) or on an
+unrecoverable failure; truncates at ``task.time_limit`` or on instability
+(``info["unstable"]``).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from knotenv.config import KnotEnvConfig, make_config
+from knotenv.knot_state import KnotState, observe_knot
+from knotenv.model import weaver
+from knotenv.pulltest import pull_test
+from knotenv.sim import Simulator
+from knotenv.tasks import randomize as rnd
+from knotenv.tasks.rewards import potential, reward_terms
+
+ACTUATORS = weaver.ACTUATORS
+_GRIP = tuple(i for i, a in enumerate(ACTUATORS) if a in ("finger_grip", "pile_grip"))
+SETTLE_TIME = 0.06  # s the released, seated knot must stay so before the pull test
+KNOT_RADIUS = 2.5e-3  # m: yarn within this xy distance of a target warp belongs to the knot
+DROP_DISTANCE = 0.03  # m: a yarn point this far from the knot site means the yarn is lost
+
+
+class KnotEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, target: str = "symmetric", randomize: int = 0, fidelity: str = "standard",
+                 config: Any = None, render_mode: str | None = None, camera: str = "closeup"):
+        if randomize not in rnd.LEVELS:
+            raise ValueError(f"randomize={randomize!r} is not allowed; choose one of {sorted(rnd.LEVELS)}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} is not allowed; choose None or 'rgb_array'")
+        self.base_cfg: KnotEnvConfig = make_config(config, fidelity=fidelity)
+        self.base_cfg.task.target = target
+        self.randomize = randomize
+        self.fidelity = fidelity
+        self.render_mode = render_mode
+        self.camera = camera
+        self._renderer = None
+        self.cfg = self.base_cfg
+        self.sim = Simulator(self.cfg)
+        t = self.cfg.task
+        self.obs_layout = self._make_layout(t.yarn_keypoints, t.warp_keypoints)
+        n_obs = max(s.stop for s in self.obs_layout.values())
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (len(ACTUATORS),), np.float32)
+        self._episode = 0
+
+    # ------------------------------------------------------------------ layout
+    @staticmethod
+    def _make_layout(k: int, m: int) -> dict[str, slice]:
+        sizes = [("joint_pos", 12), ("joint_vel", 12), ("yarn_keypoints", 3 * k), ("warp_left", 3 * m),
+                 ("warp_right", 3 * m), ("grip_state", 4), ("wraps", 2), ("time", 1)]
+        out, i = {}, 0
+        for name, n in sizes:
+            out[name] = slice(i, i + n)
+            i += n
+        return out
+
+    @property
+    def target_warps(self) -> tuple[int, int]:
+        return self.sim.target_warps
+
+    @property
+    def knot_site(self) -> np.ndarray:
+        return np.array([0.0, 0.0, self.cfg.fell.z_top + self.cfg.weaver.knot_height])
+
+    @property
+    def dt(self) -> float:
+        return self.sim.dt
+
+    def yarn_points(self) -> np.ndarray:
+        return self.sim.yarn_points()
+
+    def warp_points(self) -> np.ndarray:
+        return self.sim.warp_points()
+
+    # ------------------------------------------------------------------ action mapping
+    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64).copy()
+        a[list(_GRIP)] = -a[list(_GRIP)]  # +1 closes: jaw target at the low (closed) end
+        lo, hi = self.sim.ctrl_lo, self.sim.ctrl_hi
+        return lo + (a + 1.0) * 0.5 * (hi - lo)
+
+    def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
+        lo, hi = self.sim.ctrl_lo, self.sim.ctrl_hi
+        a = 2.0 * (np.asarray(ctrl) - lo) / (hi - lo) - 1.0
+        a[list(_GRIP)] = -a[list(_GRIP)]
+        return np.clip(a, -1.0, 1.0)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        cfg, pose = rnd.sample(self.base_cfg, self.randomize, self.np_random)
+        if self.randomize or self.sim.unstable or cfg is not self.cfg:
+            self.cfg = cfg
+            self.sim = Simulator(cfg, pose)
+            self._renderer = None
+        else:
+            self.sim.reset()
+        self._episode += 1
+        self._knot = self._observe_knot()
+        self._phi = potential(self._knot.knot_class, self._knot.wraps, False, self.cfg.task.target)
+        self._released_since = None
+        self._first_grasp = None
+        self._pull = None
+        self._failure = None
+        self._last_ctrl = self.sim.ctrl_default.copy()
+        self._wall0 = _time.perf_counter()
+        return self._obs(), self._info(unstable=False)
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a}")
+        if np.any(np.abs(a) > 1.0 + 1e-6):
+            raise ValueError(f"action must lie in [-1, 1], got min {a.min():.3g} max {a.max():.3g}")
+        ctrl = self.action_to_ctrl(np.clip(a, -1.0, 1.0))
+        self._last_ctrl = ctrl
+        self.sim.set_ctrl(ctrl)
+        ok = self.sim.step()
+        task = self.cfg.task
+        terminated = truncated = False
+        success = False
+        if not ok:
+            truncated = True
+            self._failure = "unstable"
+        else:
+            self._knot = self._observe_knot()
+            grasps = self.sim.grasp_active()
+            if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
+                self._first_grasp = self.sim.time
+            self._failure = self._check_failure()
+            if self._failure:
+                terminated = True
+            elif self._ready_for_pull(grasps):
+                res = pull_test(self.sim, task.pull_force, task.pull_duration, task.seat_tolerance, KNOT_RADIUS)
+                self._pull = res
+                if res.unstable:
+                    truncated, self._failure = True, "unstable"
+                else:
+                    self._knot = res.after
+                    success = res.holds and res.class_before == task.target
+                    terminated = True
+                    if not success:
+                        self._failure = "pull test: knot did not hold" if res.class_before == task.target else (
+                            f"wrong class: {res.class_before}")
+            if not (terminated or truncated) and self.sim.time >= task.time_limit - 1e-9:
+                truncated = True
+                self._failure = "time limit"
+        unstable = self._failure == "unstable"
+        seated = self._knot.height < task.seated_height
+        phi = potential(self._knot.knot_class, self._knot.wraps, seated, task.target)
+        if unstable:
+            phi = self._phi
+        terms = reward_terms(task, phi=phi, phi_prev=self._phi, success=success,
+                             failure=bool(terminated and self._failure and self._failure != "time limit"),
+                             tensions=self.sim.warp_tensions() if not unstable else np.zeros(0),
+                             nominal_tension=self.cfg.warp.tension, action=a)
+        self._phi = phi
+        reward = float(sum(terms.values()))
+        info = self._info(unstable=unstable)
+        info["reward_terms"] = terms
+        info["is_success"] = bool(success)
+        if terminated or truncated:
+            info["failure_reason"] = None if success else self._failure
+        return self._obs(), reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ internals
+    def _observe_knot(self) -> KnotState:
+        w = self.sim.warp_points()
+        tl, tr = self.sim.target_warps
+        return observe_knot(self.sim.yarn_points(), w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
+
+    def _check_failure(self) -> str | None:
+        yarn = self.sim.yarn_points()
+        if np.max(np.linalg.norm(yarn - self.knot_site, axis=1)) > DROP_DISTANCE:
+            return "yarn dropped"
+        if np.max(self.sim.warp_tensions()) > self.cfg.warp.break_tension:
+            return "warp tension over break limit"
+        if self._first_grasp is not None and not any(self.sim.grasp_active().values()):
+            d = self.sim.data
+            held = any(d.eq_active[e] for e in self.sim.handlers.values())
+            if not held and self._knot.knot_class == "none" and self._released_since is None:
+                self._released_since = -1.0  # marks "released without a knot"; give it a moment
+        return None
+
+    def _ready_for_pull(self, grasps: dict) -> bool:
+        if any(grasps.values()) or self._first_grasp is None:
+            self._released_since = None
+            return False
+        if self._knot.knot_class == "none" or self._knot.height >= self.cfg.task.seated_height:
+            self._released_since = None
+            return False
+        if self._released_since is None or self._released_since < 0:
+            self._released_since = self.sim.time
+        return self.sim.time - self._released_since >= SETTLE_TIME
+
+    def _obs(self) -> np.ndarray:
+        s, t = self.sim, self.cfg.task
+        site = self.knot_site
+        lo, hi = s.ctrl_lo, s.ctrl_hi
+        q = 2.0 * (s.joint_positions() - lo) / (hi - lo) - 1.0
+        qd = s.joint_velocities() / (hi - lo) / 10.0
+        yarn = s.yarn_points()
+        idx = np.linspace(0, len(yarn) - 1, t.yarn_keypoints).round().astype(int)
+        w = s.warp_points()
+        tl, tr = s.target_warps
+        widx = np.linspace(0, w.shape[1] - 1, t.warp_keypoints).round().astype(int)
+        g = s.grasp_active()
+        parts = [q, qd, ((yarn[idx] - site) * 1e3).ravel(), ((w[tl, widx] - site) * 1e3).ravel(),
+                 ((w[tr, widx] - site) * 1e3).ravel(),
+                 np.array([g["grasp_l"], g["grasp_r"], g["pile_0"], g["pile_1"]], dtype=float),
+                 np.asarray(self._knot.wraps, dtype=float), np.array([s.time / t.time_limit])]
+        obs = np.concatenate(parts).astype(np.float32)
+        return np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+
+    def decode_obs(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """Named observation fields in SI units (positions in world metres)."""
+        o = np.asarray(obs, dtype=np.float64)
+        f = {k: o[..., v] for k, v in self.obs_layout.items()}
+        lo, hi = self.sim.ctrl_lo, self.sim.ctrl_hi
+        site = self.knot_site
+        out = {
+            "joint_pos": lo + (f["joint_pos"] + 1.0) * 0.5 * (hi - lo),
+            "joint_vel": f["joint_vel"] * 10.0 * (hi - lo),
+            "yarn_keypoints": f["yarn_keypoints"].reshape(-1, 3) / 1e3 + site,
+            "warp_left": f["warp_left"].reshape(-1, 3) / 1e3 + site,
+            "warp_right": f["warp_right"].reshape(-1, 3) / 1e3 + site,
+            "grip_state": f["grip_state"] > 0.5,
+            "wraps": f["wraps"],
+            "time": f["time"] * self.cfg.task.time_limit,
+        }
+        return out
+
+    def _info(self, unstable: bool) -> dict:
+        k = self._knot
+        holds = None if self._pull is None else bool(self._pull.holds)
+        knot_time = None
+        if self._pull is not None and self._first_grasp is not None:
+            knot_time = self.sim.time - self.cfg.task.pull_duration - self._first_grasp
+        return {
+            "knot_class": k.knot_class,
+            "word": list(k.word),
+            "wraps": tuple(float(w) for w in k.wraps),
+            "tails_between": bool(k.tails_between),
+            "knot_holds": holds,
+            "knot_height": float(k.height),
+            "is_success": False,
+            "unstable": bool(unstable),
+            "sim_time": float(self.sim.time),
+            "knot_time": knot_time,
+            "warp_tension": self.sim.warp_tensions()[list(self.sim.target_warps)].tolist() if not unstable else [],
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.sim.model, 480, 640)
+        self._renderer.update_scene(self.sim.data, camera=self.camera)
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,72 @@
+"""Randomization levels 0 (nominal), 1 (mild) and 2 (strong), sampled from the env's RNG.
+
+Each level is a table of ranges; a sample perturbs a copy of the config and
+gives a :class:`~knotenv.model.scene.ScenePose`. Ranges (uniform, ± is relative
+unless a unit is given):
+
+==========================  ==========  ==========
+parameter                   level 1     level 2
+==========================  ==========  ==========
+warp pitch                  ±4 %        ±12 %
+each warp's x offset        ±0.08 mm    ±0.25 mm
+warp tension                ±10 %       ±30 %
+yarn length                 ±4 %        ±10 %
+yarn bending stiffness EI   ×/÷ 1.3     ×/÷ 2
+yarn friction               ±10 %       ±25 %
+pile offset x, y, z         ±0.15 mm    ±0.5 mm
+pile yaw                    ±1.5°       ±5°
+==========================  ==========  ==========
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from knotenv.config import KnotEnvConfig
+from knotenv.model.scene import ScenePose
+
+
+@dataclass(frozen=True)
+class Ranges:
+    pitch: float
+    warp_dx: float
+    tension: float
+    yarn_length: float
+    stiffness_factor: float
+    friction: float
+    pile_offset: float
+    pile_yaw_deg: float
+
+
+LEVELS = {
+    0: Ranges(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+    1: Ranges(0.04, 0.08e-3, 0.10, 0.04, 1.3, 0.10, 0.15e-3, 1.5),
+    2: Ranges(0.12, 0.25e-3, 0.30, 0.10, 2.0, 0.25, 0.5e-3, 5.0),
+}
+
+
+def sample(cfg: KnotEnvConfig, level: int, rng: np.random.Generator) -> tuple[KnotEnvConfig, ScenePose]:
+    if level not in LEVELS:
+        raise ValueError(f"randomize={level!r} is not allowed; choose one of {sorted(LEVELS)}")
+    if level == 0:
+        return cfg, ScenePose()
+    r = LEVELS[level]
+    c = copy.deepcopy(cfg)
+    u = lambda: rng.uniform(-1.0, 1.0)  # noqa: E731
+    c.warp.pitch = max(cfg.warp.pitch * (1 + r.pitch * u()), 2 * cfg.warp.radius * 1.05)
+    c.warp.tension = cfg.warp.tension * (1 + r.tension * u())
+    c.yarn.length = cfg.yarn.length * (1 + r.yarn_length * u())
+    c.yarn.bending_stiffness = cfg.yarn.bending_stiffness * r.stiffness_factor ** u()
+    c.yarn.friction = cfg.yarn.friction * (1 + r.friction * u())
+    c.warp.friction = cfg.warp.friction * (1 + r.friction * u())
+    n_warps = 2 * cfg.warp.n_neighbours + 2
+    pose = ScenePose(
+        warp_dx=rng.uniform(-r.warp_dx, r.warp_dx, n_warps),
+        yarn_offset=tuple(rng.uniform(-r.pile_offset, r.pile_offset, 3)),
+        yarn_yaw=math.radians(r.pile_yaw_deg) * u(),
+    )
+    return c, pose

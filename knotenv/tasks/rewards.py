@@ -1,0 +1,36 @@
+"""Named reward terms with weights from :class:`~knotenv.config.TaskConfig`.
+
+Every weighted term is reported in ``info["reward_terms"]``; their sum is the reward.
+
+* ``progress``: change of a knot potential φ ∈ [0, 2]: half the clipped winding of
+  the yarn around each target warp, plus 0.5 when the crossing word is the target
+  class, plus 0.5 more when that knot is also seated on the fell.
+* ``success``: once, when the pull test verifies the target knot holds.
+* ``tension``: penalty on warp over-tension, relative to the configured tension.
+* ``action``: penalty on the mean squared action.
+* ``failure``: once, on an unrecoverable failure (yarn dropped, warp break, instability).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from knotenv.config import TaskConfig
+
+
+def potential(knot_class: str, wraps, seated: bool, target: str) -> float:
+    w = 0.5 * (min(abs(wraps[0]), 1.0) + min(abs(wraps[1]), 1.0))
+    hit = knot_class == target
+    return float(w + 0.5 * hit + 0.5 * (hit and seated))
+
+
+def reward_terms(cfg: TaskConfig, *, phi: float, phi_prev: float, success: bool, failure: bool,
+                 tensions: np.ndarray, nominal_tension: float, action: np.ndarray) -> dict[str, float]:
+    over = float(np.max(np.maximum(tensions - nominal_tension, 0.0)) / nominal_tension) if len(tensions) else 0.0
+    return {
+        "progress": cfg.w_progress * (phi - phi_prev),
+        "success": cfg.w_success * float(success),
+        "tension": -cfg.w_tension * over,
+        "action": -cfg.w_action * float(np.mean(np.square(action))),
+        "failure": -cfg.w_failure * float(failure),
+    }

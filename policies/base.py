@@ -1,0 +1,32 @@
+"""The ``predict`` protocol shared by scripted policies and SB3 models.
+
+``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``
+accepts one observation (1-D) or a batch (2-D, one row per vector-env member)
+and returns actions of the same leading shape, exactly like an SB3 model, so a
+single evaluation harness judges both.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+
+class Policy(Protocol):
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+
+
+class RandomPolicy:
+    """Uniform random actions: a floor every learned policy must beat."""
+
+    def __init__(self, env, seed: int = 0):
+        self.space = env.action_space
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs)
+        shape = (obs.shape[0], *self.space.shape) if obs.ndim == 2 else self.space.shape
+        a = self.rng.uniform(self.space.low, self.space.high, size=shape).astype(np.float32)
+        return a, state

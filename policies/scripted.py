@@ -1,0 +1,222 @@
+"""Scripted symmetric (Ghiordes) and asymmetric (Persian) knots.
+
+They drive the weaver through the thesis sequence (§6.2.4, §6.3, Fig. 6.20):
+grasp the presented pile; the spreader enters between the target warps and
+opens the gap; the cylindrical fingers carry the yarn ends around the warps
+and bring the tails out between them; the pile-end gripper grasps the tails
+and pulls back; the spreader lets go and the arm pushes the knot onto the
+fell; everything releases (the env then runs the pull test).
+
+They act only on *named* observation fields (``env.unwrapped.decode_obs``) and
+are closed-loop where it matters: the arm centres the weaver on where the
+target warps actually are, the pile-end gripper goes to where the tails
+actually are, and hand-overs wait until the grasps are confirmed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from knotenv.model.weaver import ACTUATORS
+
+IDX = {a: i for i, a in enumerate(ACTUATORS)}
+OPEN, CLOSE = "open", "close"
+
+
+@dataclass
+class Phase:
+    name: str
+    duration: float  # s: targets ramp linearly from the previous phase's over this time
+    targets: dict  # actuator -> SI target (or OPEN/CLOSE for the grips)
+    wait_for: str | None = None  # an event that must hold before the phase may end
+    timeout: float = 0.2  # s: max extra wait for the event
+
+
+@dataclass
+class _Memory:
+    phase: int = 0
+    t_start: float = 0.0
+    start: np.ndarray | None = None
+    last_time: float = -1.0
+    targets: dict = field(default_factory=dict)
+
+
+def _unwrap(env):
+    return env.unwrapped if hasattr(env, "unwrapped") else env
+
+
+class ScriptedKnotPolicy:
+    """Phase machine over SI actuator targets; subclasses give the phases."""
+
+    knot = "symmetric"
+
+    def __init__(self, env):
+        self.env = _unwrap(env)
+        self.cfg = self.env.cfg
+        self._mem: dict[int, _Memory] = {}
+        self.phases = self.plan()
+
+    # ------------------------------------------------------------------ geometry helpers
+    def inward_rotation(self, x_from_axis: float) -> float:
+        """Finger rotation that puts the gripper tip ``x_from_axis`` inward of its axis."""
+        w = self.cfg.weaver
+        r = math.hypot(w.finger_tip_dx, w.finger_tip_dz)
+        a0 = math.atan2(w.finger_tip_dz, w.finger_tip_dx)
+        return a0 - math.acos(np.clip(x_from_axis / r, -1.0, 1.0))
+
+    def plan(self) -> list[Phase]:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self):
+        self._mem.clear()
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs)
+        if obs.ndim == 1:
+            return self._act(obs, 0, episode_start is not None and bool(np.asarray(episode_start).any())), state
+        acts = [self._act(o, i, episode_start is not None and bool(episode_start[i])) for i, o in enumerate(obs)]
+        return np.stack(acts), state
+
+    # ------------------------------------------------------------------ internals
+    def _events(self, f: dict) -> dict[str, bool]:
+        g = f["grip_state"]
+        return {"fingers_hold": bool(g[0] and g[1]), "pile_holds": bool(g[2] and g[3]),
+                "pile_holds_any": bool(g[2] or g[3]), "fingers_free": bool(not g[0] and not g[1]),
+                "all_free": bool(not g.any())}
+
+    def _closed_loop(self, f: dict, targets: dict, phase: Phase) -> dict:
+        t = dict(targets)
+        z = self.env.knot_site[2]
+        wl = f["warp_left"]
+        wr = f["warp_right"]
+        xl = np.interp(z, wl[:, 2], wl[:, 0])
+        xr = np.interp(z, wr[:, 2], wr[:, 0])
+        t["arm_x"] = 0.5 * (xl + xr)  # centre the weaver on the actual pair
+        if phase.name in ("pile_reach", "pile_grasp"):
+            ends = f["yarn_keypoints"][[0, -1]]
+            arm_y = targets.get("arm_y", 0.0)
+            t["pile_reach"] = float(np.mean(ends[:, 1])) - arm_y
+        return t
+
+    def _act(self, obs: np.ndarray, i: int, episode_start: bool) -> np.ndarray:
+        env = self.env
+        f = env.decode_obs(obs)
+        now = float(np.ravel(f["time"])[0])
+        m = self._mem.get(i)
+        if m is None or episode_start or now < m.last_time - 1e-9 or now == 0.0:
+            m = _Memory()
+            home = dict(zip(ACTUATORS, env.sim.ctrl_default, strict=True))
+            m.targets = home
+            m.start = dict(home)
+            self._mem[i] = m
+        m.last_time = now
+        ev = self._events(f)
+        # advance phases
+        while m.phase < len(self.phases):
+            ph = self.phases[m.phase]
+            el = now - m.t_start
+            ready = ph.wait_for is None or ev.get(ph.wait_for, False)
+            if el >= ph.duration and (ready or el >= ph.duration + ph.timeout):
+                m.start = dict(m.targets)
+                m.start.update(self._resolve(ph.targets, m.start))
+                m.targets = m.start
+                m.phase += 1
+                m.t_start = now
+                continue
+            break
+        if m.phase < len(self.phases):
+            ph = self.phases[m.phase]
+            goal = dict(m.start)
+            goal.update(self._resolve(ph.targets, m.start))
+            goal = self._closed_loop(f, goal, ph)
+            s = 1.0 if ph.duration <= 0 else min(1.0, (now - m.t_start) / ph.duration)
+            cur = {k: m.start[k] + s * (goal[k] - m.start[k]) for k in goal}
+            m.targets = cur
+        else:
+            cur = m.targets
+        ctrl = np.array([cur[a] for a in ACTUATORS])
+        return env.ctrl_to_action(ctrl).astype(np.float32)
+
+    def _resolve(self, targets: dict, start: dict) -> dict:
+        lo, hi = self.env.sim.ctrl_lo, self.env.sim.ctrl_hi
+        out = {}
+        for k, v in targets.items():
+            j = IDX[k]
+            if v == OPEN:
+                out[k] = hi[j]
+            elif v == CLOSE:
+                out[k] = lo[j]
+            else:
+                out[k] = float(v)
+        return out
+
+
+class SymmetricKnotPolicy(ScriptedKnotPolicy):
+    """Ghiordes knot: each end wraps its own warp and both tails come out between them."""
+
+    knot = "symmetric"
+
+    def plan(self) -> list[Phase]:
+        w = self.cfg.weaver
+        th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
+        back, fwd = 5e-3, -3e-3
+        push = -(w.knot_height + w.pusher_z - 0.3e-3)
+        lower = -(w.pusher_z - 1.0e-3)  # prongs just above the collar: tails and wraps come down with it
+        return [
+            Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
+            Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
+                                      "finger_r_rot": 0.08, "spreader_reach": 0.0}),
+            Phase("spread", 0.10, {"spreader_open": 1.5e-3}),
+            Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_in}),
+            Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
+            Phase("lower", 0.15, {"arm_z": lower}),
+            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
+            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
+            Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
+            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
+            Phase("tighten", 0.15, {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3,
+                                    "spreader_open": 0.0}),
+            Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
+            Phase("push_down", 0.30, {"arm_z": push}),
+            Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
+            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}),
+        ]
+
+
+class AsymmetricKnotPolicy(ScriptedKnotPolicy):
+    """Persian knot: the left end wraps the left warp; the right end passes behind the right warp."""
+
+    knot = "asymmetric"
+
+    def plan(self) -> list[Phase]:
+        w = self.cfg.weaver
+        th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
+        th_gap = self.inward_rotation(w.finger_axis_x - 0.4e-3)
+        th_out = self.inward_rotation(w.finger_axis_x - 4.0e-3)
+        back, fwd = 5e-3, -3e-3
+        push = -(w.knot_height + w.pusher_z - 0.3e-3)
+        lower = -(w.pusher_z - 1.0e-3)  # prongs just above the collar: tails and wraps come down with it
+        return [
+            Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
+            Phase("right_to_gap", 0.12, {"finger_r_rot": th_gap}),
+            Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
+                                      "spreader_reach": 0.0}),
+            Phase("spread", 0.10, {"spreader_open": 1.5e-3}),
+            Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
+            Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
+            Phase("lower", 0.15, {"arm_z": lower}),
+            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
+            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds_any", timeout=0.1),
+            Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
+            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
+            Phase("tighten", 0.15, {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3,
+                                    "spreader_open": 0.0}),
+            Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
+            Phase("push_down", 0.30, {"arm_z": push}),
+            Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
+            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}),
+        ]
