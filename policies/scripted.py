@@ -74,6 +74,13 @@ class ScriptedKnotPolicy:
     def reset(self):
         self._mem.clear()
 
+    def phase_name(self, i: int = 0) -> str:
+        """Name of the current phase for vector-env member ``i`` (for logging)."""
+        m = self._mem.get(i)
+        if m is None:
+            return "start"
+        return self.phases[m.phase].name if m.phase < len(self.phases) else "done"
+
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(obs)
         if obs.ndim == 1:
