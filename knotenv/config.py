@@ -105,6 +105,8 @@ class WeaverConfig:
     pile_z: float = F(16.9e-3, 2e-3, 0.04, "height of the pile-end gripper jaws above the fell")
     pile_kp: float = F(200.0, 1.0, 1e5, "pile-end gripper slide gain, N/m")
     grip_capture: float = F(1.5e-3, 2e-4, 5e-3, "max tip–yarn distance at which a closing grip catches")
+    pile_jaw_half_width: float = F(2.6e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in x")
+    pile_jaw_half_height: float = F(2.5e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in z")
     grip_solref: float = F(0.004, 0.001, 0.1, "crutch: grip constraint time constant (softer than contact)")
     mechanism_gravcomp: bool = F(True, doc="mechanism weights are carried by their drives")
 
@@ -120,6 +122,7 @@ class SimConfig:
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
     iterations: int = F(30, 1, 1000, "solver iterations")
     ls_iterations: int = F(20, 1, 1000, "line-search iterations")
+    tolerance: float = F(1e-8, 1e-12, 1e-2, "solver tolerance (early exit)")
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant, s")
     contact_solimp: tuple = F((0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance")
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")

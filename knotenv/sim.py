@@ -64,6 +64,7 @@ class Simulator:
                 m.jnt_qposadr[name(m, mujoco.mjtObj.mjOBJ_JOINT, jaw)],
                 name(m, mujoco.mjtObj.mjOBJ_SITE, end),
             )
+        self._pile_eqs = {self.grasps["pile_0"][0], self.grasps["pile_1"][0]}
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
         self.jaw_open = weaver.JAW_OPEN
         self.unstable = False
@@ -186,7 +187,7 @@ class Simulator:
                 if jaw > 0.5 * self.jaw_open:
                     d.eq_active[eq_id] = 0
                 continue
-            if jaw < 0.3 * self.jaw_open and np.linalg.norm(d.site_xpos[site] - d.site_xpos[end]) < cap:
+            if jaw < 0.3 * self.jaw_open and self._in_jaw(eq_id, d.site_xpos[site] - d.site_xpos[end], cap):
                 yb = m.site_bodyid[end]
                 gb = m.site_bodyid[site]
                 m.eq_data[eq_id, 0:3] = m.site_pos[end]
@@ -204,6 +205,13 @@ class Simulator:
         # It keeps the middle (the future collar) in place until the pile-end gripper holds both tails.
         if ga[self.grasps["pile_0"][0]] and ga[self.grasps["pile_1"][0]]:
             ga[self.handlers["mid"]] = 0
+
+    def _in_jaw(self, eq_id: int, delta: np.ndarray, cap: float) -> bool:
+        """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
+        if eq_id in self._pile_eqs:
+            w = self.cfg.weaver
+            return abs(delta[0]) < w.pile_jaw_half_width and abs(delta[1]) < cap and abs(delta[2]) < w.pile_jaw_half_height
+        return float(np.linalg.norm(delta)) < cap
 
     def grasp_active(self) -> dict[str, bool]:
         return {k: bool(self.data.eq_active[v[0]]) for k, v in self.grasps.items()}

@@ -172,7 +172,7 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
         th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
         back, fwd = 5e-3, -3e-3
         push = -(w.knot_height + w.pusher_z - 0.3e-3)
-        lower = -(w.pusher_z - 1.0e-3)  # prongs just above the collar: tails and wraps come down with it
+        lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
             Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
@@ -198,26 +198,27 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
     """Persian knot: the left end wraps the left warp; the right end passes behind the right warp."""
 
     knot = "asymmetric"
+    spread = 0.5e-3  # a wide-open spreader pushes the right warp into the right tail's outer gap
 
     def plan(self) -> list[Phase]:
         w = self.cfg.weaver
         th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
         th_gap = self.inward_rotation(w.finger_axis_x - 0.4e-3)
-        th_out = self.inward_rotation(w.finger_axis_x - 4.0e-3)
+        th_out = self.inward_rotation(w.finger_axis_x - self.env.cfg.warp.pitch)  # right tail to the outer gap
         back, fwd = 5e-3, -3e-3
         push = -(w.knot_height + w.pusher_z - 0.3e-3)
-        lower = -(w.pusher_z - 1.0e-3)  # prongs just above the collar: tails and wraps come down with it
+        lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
             Phase("right_to_gap", 0.12, {"finger_r_rot": th_gap}),
             Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
                                       "spreader_reach": 0.0}),
-            Phase("spread", 0.10, {"spreader_open": 1.5e-3}),
+            Phase("spread", 0.10, {"spreader_open": self.spread}),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
             Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
             Phase("lower", 0.15, {"arm_z": lower}),
             Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
-            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds_any", timeout=0.1),
+            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
             Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
             Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
             Phase("tighten", 0.15, {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3,

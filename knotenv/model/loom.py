@@ -30,8 +30,12 @@ def target_indices(cfg: WarpConfig) -> tuple[int, int]:
     return cfg.n_neighbours, cfg.n_neighbours + 1
 
 
-def build_warps(cfg: WarpConfig, x_offsets=None) -> mujoco.MjSpec:
-    """Warps named ``w{k}_...``; ``x_offsets`` (metres) perturbs each warp's x."""
+def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujoco.MjSpec:
+    """Warps named ``w{k}_...``; ``x_offsets`` (metres) perturbs each warp's x.
+
+    The top pin is as stiff as stays stable (time constant 5 timesteps): a soft pin
+    would let the 15 N tension stretch it by millimetres.
+    """
     spec = mujoco.MjSpec()
     xs = warp_x_positions(cfg)
     if x_offsets is not None:
@@ -66,7 +70,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None) -> mujoco.MjSpec:
                                objtype=mujoco.mjtObj.mjOBJ_BODY, name1=f"w{k}_s{nseg - 1}", name2="world")
         eq.data[0:3] = [0, 0, seg]
         eq.data[3:6] = [x, 0, cfg.z_top]
-        eq.solref = [0.002, 1.0]
+        eq.solref = [5.0 * timestep, 1.0]
         act = spec.add_actuator(name=f"w{k}_tension", target=f"w{k}_slide", trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.gainprm[0] = 0.0

@@ -48,6 +48,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     o.cone = getattr(mujoco.mjtCone, f"mjCONE_{sc.cone.upper()}")
     o.iterations = sc.iterations
     o.ls_iterations = sc.ls_iterations
+    o.tolerance = sc.tolerance
     o.o_solref = [sc.contact_solref, 1.0]
     o.o_solimp = list(sc.contact_solimp)
     o.enableflags |= mujoco.mjtEnableBit.mjENBL_OVERRIDE
@@ -61,7 +62,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
 
     width = (2 * cfg.warp.n_neighbours + 4) * cfg.warp.pitch
     z0 = cfg.fell.z_top + cfg.weaver.knot_height
-    s.attach(loom.build_warps(cfg.warp, pose.warp_dx), prefix="loom/", frame=s.worldbody.add_frame())
+    s.attach(loom.build_warps(cfg.warp, pose.warp_dx, cfg.sim.timestep), prefix="loom/", frame=s.worldbody.add_frame())
     s.attach(loom.build_fell(cfg.fell, width), prefix="fell/", frame=s.worldbody.add_frame())
     center = np.array([0.0, cfg.weaver.present_y, z0]) + np.asarray(pose.yarn_offset)
     s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/",

@@ -151,7 +151,8 @@ def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
     pb.add_site(name="pile_grip", pos=[0, 0, 0], size=[0.3e-3, 0, 0], group=3)
     jb = pb.add_body(name="pile_jawb", gravcomp=gc)  # moving jaw; the grasp acts on the gripper body
     jb.add_joint(name="pile_jaw", type=slide, axis=[0, 0, 1], range=[0, JAW_OPEN], damping=1e-3)
-    jb.add_geom(type=box, pos=[0, -1e-3, 0.8e-3], size=[1.2e-3, 1e-3, 0.2e-3], mass=m_p / 3, rgba=RGBA["pile"],
+    jb.add_geom(type=box, pos=[0, -1e-3, 0.8e-3], size=[cfg.pile_jaw_half_width, 1e-3, 0.2e-3], mass=m_p / 3,
+                rgba=RGBA["pile"],
                 contype=0, conaffinity=0)
     add_position_actuator(spec, "pile_reach", "pile_reach", plo, phi, cfg.pile_kp, _kv(cfg.pile_kp, m_p), 3.0)
     add_position_actuator(spec, "pile_grip", "pile_jaw", 0.0, JAW_OPEN, 50.0, _kv(50.0, m_p / 3), 2.0)

@@ -1,0 +1,136 @@
+"""Cost growth for :mod:`knotenv.bench`: ``mj_step`` time against yarn segments and warps in the window.
+
+Each point builds the env with one override, takes a representative mid-knot
+state (the scripted episode's state at ``t_mid`` s; if the scripted knot ends
+before that for this config, the state after holding the home controls for
+``t_home`` s), and times bare ``mj_step`` from it, restarting from the same
+state every run. Values the config refuses are skipped with the reason.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from knotenv.bench_episode import SymmetricKnotPolicy, make_env
+from knotenv.bench_util import loglog_slope, summary
+from knotenv.config import ConfigError
+
+
+def mid_state(env, t_mid: float, t_home: float) -> tuple[dict, str]:
+    """State to time from, and a sentence saying where it came from."""
+    policy = SymmetricKnotPolicy(env)
+    obs, info = env.reset(seed=0)
+    sim = env.unwrapped.sim
+    done, start, reason = False, True, None
+    while not done and info["sim_time"] < t_mid - 1e-9:
+        action, _ = policy.predict(obs, episode_start=np.array([start]))
+        obs, _, terminated, truncated, info = env.step(action)
+        start = False
+        done = terminated or truncated
+        if done:
+            reason = info.get("failure_reason")
+    if not done:
+        sim.update_grasps()
+        return sim.get_state(), f"scripted episode at {info['sim_time']:.3f} s (phase {policy.phase_name()})"
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    sim.set_ctrl(sim.ctrl_default)
+    sim.step(max(1, int(round(t_home / sim.timestep))))
+    return sim.get_state(), (f"home ctrl held for {t_home:.2f} s (the scripted episode ended at "
+                             f"{info['sim_time']:.3f} s before {t_mid} s: {reason})")
+
+
+class _Point:
+    """One config of a sweep: its env and the mid-knot state to time from."""
+
+    def __init__(self, fidelity: str, key: str, value, count: int, t_mid: float, t_home: float):
+        self.key, self.value, self.count = key, value, count
+        self.per_step: list[float] = []
+        self.cpu_per_step: list[float] = []
+        self.env = None
+        self.skipped = None
+        try:
+            self.env = make_env(fidelity, {key: value})
+        except ConfigError as e:
+            self.skipped = str(e)
+            return
+        self.state, self.source = mid_state(self.env, t_mid, t_home)
+        sim = self.env.unwrapped.sim
+        sim.set_state(self.state)
+        self.ncon, self.nefc = int(sim.data.ncon), int(sim.data.nefc)
+
+    def time(self, steps: int):
+        sim = self.env.unwrapped.sim
+        m, d = sim.model, sim.data
+        sim.set_state(self.state)
+        c, t = time.thread_time(), time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+        self.per_step.append((time.perf_counter() - t) / steps)
+        self.cpu_per_step.append((time.thread_time() - c) / steps)
+        self.finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+
+    def result(self, steps: int) -> dict:
+        out = {"key": self.key, "value": self.value, "count": self.count}
+        if self.skipped:
+            return {**out, "skipped": self.skipped}
+        sim = self.env.unwrapped.sim
+        m = sim.model
+        return {
+            **out,
+            "state": self.source,
+            "timestep": sim.timestep,
+            "steps": steps,
+            "time_per_step_s": summary(self.per_step),
+            "physics_steps_per_s": summary([1.0 / x for x in self.per_step]),
+            "cpu_time_per_step_s": summary(self.cpu_per_step),
+            "model": {"nbody": m.nbody, "ngeom": m.ngeom, "nv": m.nv, "ncon": self.ncon, "nefc": self.nefc},
+            "finite": self.finite,
+        }
+
+
+def _slope(points: list[dict], field: str = "time_per_step_s") -> float | None:
+    ok = [p for p in points if "skipped" not in p]
+    return loglog_slope([p["count"] for p in ok], [p[field]["median"] for p in ok])
+
+
+def cost_growth(fidelity: str, segments, warps, steps: int, runs: int, t_mid: float = 0.6, t_home: float = 0.2,
+                log=print) -> dict:
+    """``segments``: yarn segment counts; ``warps``: warps in the window (2 targets + 2 × neighbours).
+
+    All points are prepared first, then timed in interleaved rounds (one run of every point per
+    round), so a change in the load of the shared cores hits every point alike.
+    """
+    bad = [w for w in warps if w < 2 or w % 2]
+    if bad:
+        raise ValueError(f"warps in the window must be even and >= 2 (2 targets + 2 × neighbours), got {bad}")
+    pts = [_Point(fidelity, "yarn.segments", n, n, t_mid, t_home) for n in segments]
+    pts += [_Point(fidelity, "warp.n_neighbours", (w - 2) // 2, w, t_mid, t_home) for w in warps]
+    live = [p for p in pts if not p.skipped]
+    try:
+        for _ in range(runs):
+            for p in live:
+                p.time(steps)
+    finally:
+        for p in live:
+            p.env.close()
+    res = [p.result(steps) for p in pts]
+    for r in res:
+        if "skipped" in r:
+            log(f"  {r['key']}={r['value']}: skipped ({r['skipped']})")
+        else:
+            log(f"  {r['key']}={r['value']} (count {r['count']}): {r['physics_steps_per_s']['median']:.0f} steps/s "
+                f"from {r['state']}")
+    seg = [r for r in res if r["key"] == "yarn.segments"]
+    war = [r for r in res if r["key"] == "warp.n_neighbours"]
+    return {
+        "fidelity": fidelity,
+        "steps_per_run": steps,
+        "segments": {"key": "yarn.segments", "points": seg, "loglog_slope": _slope(seg),
+                     "loglog_slope_cpu": _slope(seg, "cpu_time_per_step_s")},
+        "warps": {"key": "warp.n_neighbours", "count": "warps in the window = 2 + 2 * n_neighbours", "points": war,
+                  "loglog_slope": _slope(war), "loglog_slope_cpu": _slope(war, "cpu_time_per_step_s")},
+    }

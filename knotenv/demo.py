@@ -1,0 +1,99 @@
+"""One scripted knot episode, optionally recorded to Rerun.
+
+    python -m knotenv.demo                              # symmetric knot, prints the outcome
+    python -m knotenv.demo --rerun knot.rrd             # ... and records it (open: rerun knot.rrd)
+    python -m knotenv.demo --env knotenv/AsymmetricKnot-v0 --rerun serve   # headless: attach a viewer
+
+The scripted policy matches the env's target knot (symmetric or asymmetric).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import gymnasium as gym
+
+import knotenv  # noqa: F401 - registers the env ids
+from knotenv.config import ConfigError
+
+KNOT_ENVS = ("knotenv/SymmetricKnot-v0", "knotenv/AsymmetricKnot-v0")
+
+
+def make_policy(env):
+    from policies.scripted import AsymmetricKnotPolicy, SymmetricKnotPolicy
+
+    target = env.unwrapped.cfg.task.target
+    return (AsymmetricKnotPolicy if target == "asymmetric" else SymmetricKnotPolicy)(env)
+
+
+def run_episode(env, policy, seed: int | None = None, recorder=None) -> tuple[dict, int, float]:
+    """Run one episode; returns (final info, steps, wall seconds)."""
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    if recorder is not None:
+        recorder.on_reset(env, obs, info, policy=policy)
+    steps = 0
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        if recorder is not None:
+            recorder.on_step(env, obs, action, reward, info, policy=policy)
+        if terminated or truncated:
+            return info, steps, time.perf_counter() - t0
+
+
+def format_outcome(info: dict, steps: int, wall: float) -> str:
+    kt = info.get("knot_time")
+    return (f"class={info['knot_class']} holds={info['knot_holds']} "
+            f"knot_time={'-' if kt is None else f'{kt:.3f} s'} success={info['is_success']} "
+            f"failure={info.get('failure_reason')} wraps=({info['wraps'][0]:+.2f}, {info['wraps'][1]:+.2f}) "
+            f"steps={steps} sim_time={info['sim_time']:.3f} s wall={wall:.2f} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m knotenv.demo", description=__doc__.split("\n\n")[0])
+    p.add_argument("--env", default=KNOT_ENVS[0], choices=KNOT_ENVS, help="env id (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--fidelity", default="standard", choices=("standard", "fast"))
+    p.add_argument("--randomize", type=int, default=0, choices=(0, 1, 2))
+    p.add_argument("--rerun", metavar="TARGET", default=None,
+                   help="record to a .rrd file, 'spawn' a viewer or 'serve' over gRPC (headless)")
+    p.add_argument("--images-every", type=int, default=None, metavar="N",
+                   help="with --rerun: also log the closeup camera every N steps (slow on CPU)")
+    args = p.parse_args(argv)
+    if args.images_every is not None and not args.rerun:
+        p.error("--images-every needs --rerun")
+    try:
+        env = gym.make(args.env, fidelity=args.fidelity, randomize=args.randomize)
+    except ConfigError as e:
+        p.error(str(e))
+    recorder = None
+    if args.rerun:
+        from knotenv.viz import EpisodeRecorder
+
+        try:
+            recorder = EpisodeRecorder(args.rerun, f"demo-{args.env.split('/')[-1]}-seed{args.seed}",
+                                       images_every=args.images_every)
+        except (ValueError, RuntimeError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    policy = make_policy(env)
+    try:
+        info, steps, wall = run_episode(env, policy, seed=args.seed, recorder=recorder)
+        print(f"{args.env} seed={args.seed} fidelity={args.fidelity}: {format_outcome(info, steps, wall)}",
+              flush=True)
+    finally:
+        if recorder is not None:
+            recorder.close()
+            if args.rerun.endswith(".rrd"):
+                print(f"recorded to {args.rerun}; open it with: rerun {args.rerun}")
+        env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,248 @@
+"""Typed config of the loom cycle (``knotenv/LoomCycle-v0``): mechanisms, pattern, reward.
+
+Same rules as :mod:`knotenv.config`: the dataclasses are the source of truth,
+``configs/loom.yaml`` and ``key=value`` overrides only override them, every
+numeric field carries its allowed range, and :func:`validate_loom` refuses a bad
+value naming the field and the range. SI units (m, N, s, kg, rad) except where
+a field says degrees or revolutions.
+
+Warp pitch and warp tension are *not* repeated here: the loom takes them from
+the inner knot env's config (``warp.pitch``, ``warp.tension``; thesis: 15 N per
+warp), so the knot and the loom always agree.
+
+Mechanism speeds, forces and masses are design assumptions (the thesis gives the
+mechanism types, not their drive data); they are chosen for a small desktop
+loom and documented in ``docs/loom.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from knotenv.config import ConfigError, F, apply_overrides, load_yaml
+
+
+@dataclass
+class LoomFrameConfig:
+    """The loom frame and the reduced warp model (thesis §6.1, App. A)."""
+
+    warps: int = F(48, 4, 1600, "warps on the loom (thesis: 800 in 2 m); 2·knots + 2·selvedge_warps must fit")
+    selvedge_warps: int = F(2, 0, 20, "warps at each side of the patch that are woven but carry no knots")
+    beam_z: float = F(0.30, 0.05, 3.0, "height of the upper beam above the fell, m")
+    heddle_z: float = F(0.15, 0.02, 2.0, "height of the heddle eyes above the fell, m")
+    working_angle: float = F(86.0, 60.0, 89.9, "angle of each warp leg to the shed force at full shed, deg (App. A)")
+
+
+@dataclass
+class HeddleConfig:
+    """Rack and pinion: one pinion drives two racks (the platforms) in opposite directions (§6.2.1)."""
+
+    pinion_radius: float = F(0.02, 0.002, 0.2, "pinion pitch radius, m")
+    platform_mass: float = F(0.4, 0.01, 50.0, "mass of each heddle platform, kg")
+    torque: float = F(5.0, 0.01, 1000.0, "pinion torque limit after the gearbox, N·m")
+    speed: float = F(0.12, 0.001, 2.0, "platform speed limit, m/s")
+    accel: float = F(3.0, 0.01, 100.0, "platform acceleration limit, m/s²")
+    tolerance: float = F(2e-4, 1e-6, 5e-3, "the shed counts as reached within this of its target, m")
+
+
+@dataclass
+class WeftConfig:
+    """Mobile robot with conical wheels riding on the warps, carrying the weft holder (§6.2.2, Fig. 6.27)."""
+
+    carrier_mass: float = F(0.25, 0.01, 10.0, "weft carrier mass, kg")
+    speed: float = F(0.5, 0.01, 5.0, "carrier speed limit, m/s")
+    accel: float = F(6.0, 0.1, 100.0, "carrier acceleration limit, m/s²")
+    force: float = F(20.0, 0.1, 1000.0, "carrier drive force limit, N")
+    rolling_resistance: float = F(0.02, 0.0, 0.5, "rolling resistance coefficient of the wheels on the warps")
+    footprint_warps: int = F(8, 1, 200, "warps under the carrier's wheels at a time (each pressed with App. A's load)")
+    park_margin: float = F(0.02, 0.002, 0.5, "where the carrier waits, beyond the outermost warp, m")
+    insertion_z: float = F(0.03, 0.005, 0.5, "height above the fell where the weft is laid in the shed, m")
+    wheel_radius: float = F(6e-3, 1e-3, 0.05, "conical wheel radius at its large end, m (geometry for show)")
+    tolerance: float = F(1e-3, 1e-5, 0.01, "the carrier counts as parked within this of its goal, m")
+
+
+@dataclass
+class SleyConfig:
+    """Prismatic actuator plus four-bar beating the weft onto the fell (§6.2.2, Fig. 6.12b–6.13).
+
+    The four-bar is reduced to its output: a swing hinge that brings the comb into
+    the warp sheet, then the prismatic actuator presses it down.
+    """
+
+    mass: float = F(0.3, 0.01, 20.0, "sley (comb + slide) mass, kg")
+    force: float = F(40.0, 0.1, 2000.0, "prismatic actuator force limit (beating force), N")
+    speed: float = F(0.4, 0.01, 5.0, "press speed limit, m/s")
+    accel: float = F(8.0, 0.1, 200.0, "press acceleration limit, m/s²")
+    overtravel: float = F(1e-3, 0.0, 0.01, "the press target lies this far below the weft at the fell, m")
+    swing_angle: float = F(0.6, 0.05, 1.5, "four-bar output rotation from parked to in the warp sheet, rad")
+    swing_speed: float = F(8.0, 0.1, 100.0, "swing speed limit, rad/s")
+    swing_accel: float = F(150.0, 1.0, 5000.0, "swing acceleration limit, rad/s²")
+    weft_radius: float = F(0.4e-3, 0.1e-3, 3e-3, "radius of the beaten weft (both picks of a row together), m")
+    weft_friction: float = F(0.3, 0.0, 2.0, "friction of the weft on each warp it crosses while beaten down")
+    tolerance: float = F(2e-4, 1e-6, 5e-3, "the weft counts as at the fell within this, m")
+
+
+@dataclass
+class PilePrepConfig:
+    """Colour tubes on a stepper-driven selection box, Geneva-indexed handler, knife (§6.2.4, Fig. 6.17)."""
+
+    tube_pitch: float = F(0.012, 0.002, 0.1, "spacing of the colour tubes in the selection box, m")
+    box_mass: float = F(0.15, 0.005, 5.0, "selection box mass, kg")
+    box_speed: float = F(0.3, 0.005, 5.0, "selection box speed limit, m/s")
+    box_accel: float = F(8.0, 0.1, 200.0, "selection box acceleration limit, m/s²")
+    box_force: float = F(15.0, 0.1, 500.0, "stepper force limit on the box, N")
+    handlings: int = F(4, 3, 12, "pile handlings on the handler = Geneva wheel slots (one index = 2π/handlings)")
+    indexes_per_knot: int = F(2, 1, 11, "Geneva indexes per knot: draw the pile past the knife, then present it")
+    driver_speed: float = F(10.0, 0.1, 100.0, "Geneva driver speed limit, rev/s")
+    driver_accel: float = F(400.0, 1.0, 1e5, "Geneva driver acceleration limit, rev/s²")
+    driver_torque: float = F(2.0, 0.001, 100.0, "Geneva driver torque limit, N·m")
+    wheel_inertia: float = F(2e-5, 1e-8, 1e-2, "Geneva wheel + handler inertia, kg·m²")
+    angle_tolerance: float = F(0.01, 1e-5, 0.2, "the wheel counts as indexed within this of its station, rad")
+    knife_stroke: float = F(6e-3, 5e-4, 0.05, "knife travel to close over the tube mouth, m")
+    knife_mass: float = F(0.02, 1e-3, 1.0, "knife mass, kg")
+    knife_speed: float = F(0.3, 0.005, 5.0, "knife speed limit, m/s")
+    knife_accel: float = F(30.0, 0.1, 1000.0, "knife acceleration limit, m/s²")
+    knife_force: float = F(20.0, 0.1, 500.0, "knife actuator force limit, N")
+    cut_force: float = F(3.0, 0.0, 200.0, "resistance of the pile while cut, N (acts as sliding friction)")
+    tolerance: float = F(2e-4, 1e-6, 5e-3, "box and knife count as in place within this, m")
+
+
+@dataclass
+class ArmConfig:
+    """PPP arm carrying the weaver between warp pairs (§6.2.3); simulated, not computed."""
+
+    mass: float = F(1.5, 0.05, 50.0, "moving mass of the arm carriage with the weaver, kg")
+    speed: float = F(0.25, 0.005, 5.0, "axis speed limit, m/s")
+    accel: float = F(5.0, 0.1, 100.0, "axis acceleration limit, m/s²")
+    force: float = F(60.0, 0.1, 2000.0, "axis force limit, N")
+    lift: float = F(4e-3, 0.0, 0.05, "the weaver lifts this far before travelling to the next pair, m")
+    tolerance: float = F(1e-4, 1e-6, 5e-3, "the arm counts as arrived within this, m")
+
+
+@dataclass
+class CutterConfig:
+    """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2)."""
+
+    every_rows: int = F(2, 1, 100, "cut the pile after every this many rows (thesis: each two rows); also after the last")
+    mass: float = F(0.3, 0.01, 10.0, "cutter carriage mass, kg")
+    speed: float = F(0.4, 0.01, 5.0, "cutter speed limit, m/s")
+    accel: float = F(6.0, 0.1, 100.0, "cutter acceleration limit, m/s²")
+    force: float = F(20.0, 0.1, 1000.0, "cutter drive force limit, N")
+    cut_force_per_knot: float = F(0.5, 0.0, 100.0, "shearing resistance per knot in a row, N")
+    tolerance: float = F(1e-3, 1e-5, 0.01, "the cutter counts as parked within this, m")
+
+
+@dataclass
+class PatternConfig:
+    palette_size: int = F(6, 1, 32, "colour tubes in the pile preparation (max colours in one pattern)")
+    fit: str = F("sample", doc="how a built-in motif becomes R×K: nearest-neighbour sample or tile",
+                 choices=("sample", "tile"))
+
+
+@dataclass
+class LoomRewardConfig:
+    """Named reward terms; each weighted term is in ``info["reward_terms"]`` and they sum to the reward."""
+
+    w_knot: float = F(1.0, 0.0, 100.0, "weight on the knot env's own reward, every step of a knot")
+    w_pattern: float = F(10.0, 0.0, 1000.0, "bonus when a knot completes verified, holding and in the target colour")
+    w_miss: float = F(5.0, 0.0, 1000.0, "penalty when a knot completes otherwise")
+
+
+@dataclass
+class LoomSimConfig:
+    timestep: float = F(1e-3, 1e-5, 5e-3, "mechanism model timestep, s")
+    servo_hz: float = F(25.0, 1.0, 200.0, "bandwidth of every mechanism position servo, Hz (gains from the inertia)")
+    coupling_hz: float = F(60.0, 1.0, 400.0, "bandwidth of the Geneva pin–slot coupling servo, Hz")
+    settle_rate: float = F(20.0, 0.1, 1e4, "a joint has settled when |velocity| < tolerance × this (1/s)")
+    phase_timeout: float = F(5.0, 0.1, 120.0, "a phase that has not reached its goal after this is a fault, s")
+    count_pull_test: bool = F(False, doc="count the knot env's pull test (a verification, not a loom motion) in loom time")
+
+
+@dataclass
+class LoomConfig:
+    loom: LoomFrameConfig = field(default_factory=LoomFrameConfig)
+    heddle: HeddleConfig = field(default_factory=HeddleConfig)
+    weft: WeftConfig = field(default_factory=WeftConfig)
+    sley: SleyConfig = field(default_factory=SleyConfig)
+    pile: PilePrepConfig = field(default_factory=PilePrepConfig)
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    cutter: CutterConfig = field(default_factory=CutterConfig)
+    pattern: PatternConfig = field(default_factory=PatternConfig)
+    reward: LoomRewardConfig = field(default_factory=LoomRewardConfig)
+    sim: LoomSimConfig = field(default_factory=LoomSimConfig)
+
+
+def _check(path: str, f: dataclasses.Field, value):
+    choices = f.metadata.get("choices")
+    if choices is not None:
+        if value not in choices:
+            raise ConfigError(f"{path}={value!r} is not allowed; choose one of {list(choices)}")
+        return
+    lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
+    if isinstance(value, bool) or (lo is None and hi is None):
+        return
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{path}={value!r} must be a finite number in [{lo}, {hi}]")
+    if value < lo or value > hi:
+        raise ConfigError(f"{path}={value!r} is out of range; allowed [{lo}, {hi}]")
+
+
+def validate_loom(cfg: LoomConfig) -> LoomConfig:
+    """Check every field's range and the cross-field rules. Raises ConfigError."""
+    for sec in dataclasses.fields(cfg):
+        sub = getattr(cfg, sec.name)
+        for f in dataclasses.fields(sub):
+            _check(f"{sec.name}.{f.name}", f, getattr(sub, f.name))
+    lf = cfg.loom
+    if lf.heddle_z >= lf.beam_z:
+        raise ConfigError(f"loom.heddle_z={lf.heddle_z} must lie below loom.beam_z={lf.beam_z}")
+    if cfg.weft.insertion_z >= lf.heddle_z:
+        raise ConfigError(f"weft.insertion_z={cfg.weft.insertion_z} must lie below loom.heddle_z={lf.heddle_z}")
+    if 2 * lf.selvedge_warps + 2 > lf.warps:
+        raise ConfigError(
+            f"loom.warps={lf.warps} leaves no room for one knot beside 2×loom.selvedge_warps={lf.selvedge_warps}; "
+            f"allowed loom.selvedge_warps <= {(lf.warps - 2) // 2}"
+        )
+    if cfg.pile.indexes_per_knot >= cfg.pile.handlings:
+        raise ConfigError(
+            f"pile.indexes_per_knot={cfg.pile.indexes_per_knot} must be below pile.handlings={cfg.pile.handlings}"
+        )
+    return cfg
+
+
+def make_loom_config(config: str | Path | dict | LoomConfig | None = None) -> LoomConfig:
+    """Defaults, then a YAML file path or a dict of dotted overrides (``{"heddle.speed": 0.2}``)."""
+    if isinstance(config, LoomConfig):
+        return validate_loom(config)
+    cfg = LoomConfig()
+    if config is None:
+        overrides: dict[str, Any] = {}
+    elif isinstance(config, (str, Path)):
+        overrides = load_yaml(config)
+    elif isinstance(config, dict):
+        overrides = config
+    else:
+        raise ConfigError(f"loom_config must be a path, a dict or a LoomConfig, got {type(config).__name__}")
+    apply_overrides(cfg, overrides)
+    return validate_loom(cfg)
+
+
+__all__ = [
+    "ArmConfig",
+    "CutterConfig",
+    "HeddleConfig",
+    "LoomConfig",
+    "LoomFrameConfig",
+    "LoomRewardConfig",
+    "LoomSimConfig",
+    "PatternConfig",
+    "PilePrepConfig",
+    "SleyConfig",
+    "WeftConfig",
+    "make_loom_config",
+    "validate_loom",
+]

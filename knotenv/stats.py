@@ -1,0 +1,66 @@
+"""Figures that summarize a batch of episodes: success rate with a Wilson interval, times, histograms.
+
+Kept free of simulation code so the arithmetic can be tested on hand-made episode records.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Sequence
+
+import numpy as np
+
+Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion.
+
+    Unlike the normal approximation it stays inside [0, 1] and is not degenerate
+    at 0/n or n/n, which matters for the small episode counts we can afford.
+    """
+    if n < 1:
+        raise ValueError(f"n={n} must be >= 1 for a Wilson interval")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes={successes} must lie in [0, n={n}]")
+    p = successes / n
+    z2 = z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)  # exact at the ends (rounding would miss them)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
+def _mean(xs: Sequence[float]) -> float | None:
+    return float(np.mean(xs)) if len(xs) else None
+
+
+def summarize(episodes: Sequence[dict]) -> dict:
+    """Per-policy figures from :func:`knotenv.evaluate.run_episode` records (see docs/evaluation.md)."""
+    n = len(episodes)
+    if n < 1:
+        raise ValueError("summarize needs at least one episode")
+    successes = sum(bool(e["success"]) for e in episodes)
+    lo, hi = wilson_interval(successes, n)
+    knot_times = [float(e["knot_time"]) for e in episodes if e.get("knot_time") is not None]
+    wall = float(sum(e["wall_time"] for e in episodes))
+    reasons = Counter(e["failure_reason"] for e in episodes if e.get("failure_reason"))
+    classes = Counter(e["knot_class"] for e in episodes)
+    return {
+        "success_rate": successes / n,
+        "ci95": [lo, hi],
+        "episodes": n,
+        "successes": successes,
+        "class_counts": dict(sorted(classes.items())),
+        "holds_rate": sum(e.get("holds") is True for e in episodes) / n,
+        "knot_time_mean": _mean(knot_times),
+        "knot_time_p90": float(np.percentile(knot_times, 90)) if knot_times else None,
+        "knot_time_measured": len(knot_times),
+        "wall_time_per_knot": wall / successes if successes else None,
+        "wall_time_per_episode": wall / n,
+        "sim_time_mean": _mean([float(e["sim_time"]) for e in episodes]),
+        "return_mean": _mean([float(e["return"]) for e in episodes]),
+        "failure_reasons": dict(reasons.most_common()),
+    }

@@ -1,0 +1,107 @@
+"""SB3 callbacks for the run folder: atomic checkpoints, a resumable success-rate eval, throughput.
+
+SB3 callback frequencies count *calls*, one per vector step, i.e. ``n_envs`` env
+steps; the constructors here take frequencies in env steps and divide.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+from knotenv.training import run_dir as rd
+
+
+def per_call(freq_steps: int, n_envs: int) -> int:
+    """Env-step frequency → callback-call frequency (0 stays 0 = off)."""
+    return 0 if freq_steps <= 0 else max(freq_steps // n_envs, 1)
+
+
+def save_checkpoint(model, run_dir: str | Path) -> tuple[Path, Path | None]:
+    """Model + VecNormalize stats (if any) as ``checkpoints/model_<N>_steps.*``, atomically."""
+    zip_path, vn_path = rd.checkpoint_paths(run_dir, model.num_timesteps)
+    vn = model.get_vec_normalize_env()
+    if vn is not None:  # stats first: a checkpoint zip never exists without its stats
+        rd.save_vecnormalize(vn, vn_path)
+    rd.save_model(model, zip_path)
+    return zip_path, vn_path if vn is not None else None
+
+
+class AtomicCheckpointCallback(BaseCallback):
+    """Like SB3's CheckpointCallback with ``save_vecnormalize=True``, but every file is written atomically."""
+
+    def __init__(self, run_dir: str | Path, freq_steps: int, n_envs: int, verbose: int = 0):
+        super().__init__(verbose)
+        self.run_dir = Path(run_dir)
+        self.save_freq = per_call(freq_steps, n_envs)
+
+    def _on_step(self) -> bool:
+        if self.save_freq and self.n_calls % self.save_freq == 0:
+            path, _ = save_checkpoint(self.model, self.run_dir)
+            if self.verbose:
+                print(f"checkpoint: {path}")
+        return True
+
+
+class SuccessEvalCallback(EvalCallback):
+    """EvalCallback that logs ``eval/success_rate`` and keeps ``eval/evaluations.npz`` across a resume.
+
+    SB3 writes the ``.npz`` with ``np.savez`` in place; here it writes to a
+    temporary name that is then moved over the real file. On resume the earlier
+    evaluations are read back so the learning curve covers the whole run.
+    """
+
+    def __init__(self, eval_env, run_dir: str | Path, freq_steps: int, n_envs: int, n_eval_episodes: int,
+                 deterministic: bool = True, verbose: int = 1):
+        self.npz_path = Path(run_dir) / "eval" / "evaluations.npz"
+        super().__init__(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=per_call(freq_steps, n_envs),
+                         log_path=str(self.npz_path.parent), deterministic=deterministic, verbose=verbose,
+                         warn=False)
+        self.log_path = str(self.npz_path.parent / ".evaluations.tmp")  # np.savez appends .npz
+        if self.npz_path.is_file():
+            self._load_previous()
+
+    def _load_previous(self) -> None:
+        with np.load(self.npz_path) as d:
+            self.evaluations_timesteps = [int(t) for t in d["timesteps"]]
+            self.evaluations_results = [list(r) for r in d["results"]]
+            self.evaluations_length = [list(r) for r in d["ep_lengths"]]
+            if "successes" in d:
+                self.evaluations_successes = [list(map(bool, s)) for s in d["successes"]]
+
+    def _on_step(self) -> bool:
+        cont = super()._on_step()
+        tmp = self.log_path + ".npz"
+        if os.path.exists(tmp):
+            os.replace(tmp, self.npz_path)
+        return cont
+
+
+class ThroughputCallback(BaseCallback):
+    """Measures env steps per wall second over the whole ``learn`` call (callbacks included)."""
+
+    def __init__(self):
+        super().__init__()
+        self.t0 = 0.0
+        self.steps0 = 0
+        self.steps_per_s = float("nan")
+        self.wall_s = 0.0
+
+    def _on_training_start(self) -> None:
+        self.t0 = time.perf_counter()
+        self.steps0 = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self.wall_s = time.perf_counter() - self.t0
+        n = self.model.num_timesteps - self.steps0
+        self.steps_per_s = n / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+__all__ = ["AtomicCheckpointCallback", "SuccessEvalCallback", "ThroughputCallback", "per_call", "save_checkpoint"]

@@ -1,0 +1,260 @@
+"""Typed training config: the dataclasses below are the source of truth.
+
+A training YAML (``configs/*.yaml``) and ``key=value`` overrides only override
+these defaults. Sections: ``train`` (algorithm, env, vectorization, budget),
+``residual`` (base policy and correction scale), ``normalize`` (VecNormalize),
+``ppo``/``sac`` (algorithm hyper-parameters), ``eval`` (the periodic
+EvalCallback), ``checkpoint``, ``final_eval`` (the harness run at the end) and
+``env`` (overrides of :class:`knotenv.config.KnotEnvConfig`, applied on top of
+each fidelity). :func:`resolve` refuses an unknown key or a bad value with a
+:class:`~knotenv.config.ConfigError` naming the field and its allowed range, so
+a broken config never starts a training run.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from knotenv.config import F, ConfigError, apply_overrides, flatten, load_yaml, make_config, to_dict
+
+ENV_IDS = ("knotenv/SymmetricKnot-v0", "knotenv/AsymmetricKnot-v0")
+FIDELITIES = ("standard", "fast")
+BASES = ("scripted-symmetric", "scripted-asymmetric")
+BIG = 10**12
+
+
+@dataclass
+class RunSection:
+    """What to train, on which env, for how long."""
+
+    algo: str = F("ppo", choices=("ppo", "sac"))
+    mode: str = F("residual", doc="residual: correct a scripted base; full: control everything",
+                  choices=("residual", "full"))
+    env_id: str = F("knotenv/SymmetricKnot-v0", choices=ENV_IDS)
+    randomize: int = F(0, 0, 2, "randomization level of the training env")
+    fidelity: str = F("fast", doc="simulation fidelity used for training", choices=FIDELITIES)
+    total_timesteps: int = F(20_000, 1, BIG, "env steps over all sub-envs")
+    n_envs: int = F(2, 1, 64, "parallel sub-envs")
+    vec_env: str = F("dummy", doc="dummy: in-process; subproc: one process per sub-env", choices=("dummy", "subproc"))
+    seed: int = F(0, 0, 2**31 - 1, "seeds torch, numpy, the envs and the action spaces")
+    torch_threads: int = F(1, 1, 64, "torch.set_num_threads")
+    device: str = F("cpu", choices=("cpu", "cuda", "auto"))
+    progress_bar: bool = F(True, doc="tqdm/rich progress bar during learning")
+    verbose: int = F(1, 0, 2, "SB3 verbosity")
+
+
+@dataclass
+class ResidualSection:
+    """``mode: residual`` only: env action = clip(base + scale * a, -1, 1)."""
+
+    base: str = F("scripted-symmetric", choices=BASES)
+    scale: float = F(0.2, 0.0, 1.0, "largest correction, in normalized action units")
+
+
+@dataclass
+class NormalizeSection:
+    """SB3 VecNormalize; statistics are saved next to the model and every checkpoint."""
+
+    obs: bool = F(True, doc="normalize observations (running mean/std)")
+    reward: bool = F(False, doc="normalize rewards by a running return std")
+    clip_obs: float = F(10.0, 0.1, 1e6, "clip normalized observations to ±clip_obs")
+
+
+@dataclass
+class PPOSection:
+    learning_rate: float = F(3e-4, 1e-7, 1.0)
+    n_steps: int = F(512, 2, 10**7, "rollout length per sub-env")
+    batch_size: int = F(128, 2, 10**7, "minibatch size (≤ n_steps * n_envs)")
+    n_epochs: int = F(10, 1, 1000)
+    gamma: float = F(0.99, 0.0, 1.0)
+    gae_lambda: float = F(0.95, 0.0, 1.0)
+    clip_range: float = F(0.2, 0.0, 10.0)
+    ent_coef: float = F(0.0, 0.0, 1.0)
+    vf_coef: float = F(0.5, 0.0, 100.0)
+    max_grad_norm: float = F(0.5, 0.0, 1000.0)
+    log_std_init: float = F(0.0, -10.0, 2.0, "initial log std of the Gaussian policy")
+    use_sde: bool = F(False, doc="state-dependent (smooth) exploration noise")
+    net_arch: tuple = F((64, 64), doc="hidden layer sizes of the policy and value MLPs")
+
+
+@dataclass
+class SACSection:
+    learning_rate: float = F(3e-4, 1e-7, 1.0)
+    buffer_size: int = F(200_000, 100, 10**8)
+    learning_starts: int = F(1000, 0, BIG, "env steps of warm-up before updates")
+    batch_size: int = F(256, 1, 10**6)
+    tau: float = F(0.005, 0.0, 1.0)
+    gamma: float = F(0.99, 0.0, 1.0)
+    train_freq: int = F(1, 1, 10**6, "env steps (per sub-env) between updates")
+    gradient_steps: int = F(1, -1, 10**4, "-1: as many as env steps collected")
+    ent_coef_auto: bool = F(True, doc="learn the entropy coefficient")
+    ent_coef_init: float = F(0.01, 1e-8, 10.0, "initial (or fixed) entropy coefficient")
+    log_std_init: float = F(-3.0, -10.0, 2.0)
+    net_arch: tuple = F((256, 256), doc="hidden layer sizes of the actor and critics")
+
+
+@dataclass
+class EvalSection:
+    """The periodic EvalCallback: ``eval/success_rate`` in TensorBoard and ``eval/evaluations.npz``."""
+
+    freq: int = F(10_000, 0, BIG, "env steps (over all sub-envs) between evaluations; 0 = off")
+    episodes: int = F(4, 1, 10**4)
+    fidelity: str = F("fast", choices=FIDELITIES)
+    randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
+    deterministic: bool = F(True)
+
+
+@dataclass
+class CheckpointSection:
+    freq: int = F(20_000, 0, BIG, "env steps (over all sub-envs) between checkpoints; 0 = only at the end")
+
+
+@dataclass
+class FinalEvalSection:
+    """The harness run at the end (``knotenv.evaluate``): trained policy vs. baseline, written to eval.json."""
+
+    episodes: int = F(20, 0, 10**5, "episodes per policy; 0 = skip")
+    fidelity: str = F("standard", choices=FIDELITIES)
+    transfer: bool = F(True, doc="also evaluate at train.fidelity and report the transfer gap")
+    randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
+    seed: int = F(10_000, 0, 2**31 - 1, "evaluation seed (disjoint from training seeds)")
+    baseline: str = F("scripted-symmetric", choices=("scripted-symmetric", "scripted-asymmetric", "random", "none"))
+
+
+@dataclass
+class TrainConfig:
+    train: RunSection = field(default_factory=RunSection)
+    residual: ResidualSection = field(default_factory=ResidualSection)
+    normalize: NormalizeSection = field(default_factory=NormalizeSection)
+    ppo: PPOSection = field(default_factory=PPOSection)
+    sac: SACSection = field(default_factory=SACSection)
+    eval: EvalSection = field(default_factory=EvalSection)
+    checkpoint: CheckpointSection = field(default_factory=CheckpointSection)
+    final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
+    env: dict = field(default_factory=dict)  # dotted KnotEnvConfig overrides, e.g. {"task.time_limit": 1.0}
+
+    @property
+    def eval_randomize(self) -> int:
+        return self.train.randomize if self.eval.randomize < 0 else self.eval.randomize
+
+    @property
+    def final_randomize(self) -> int:
+        return self.train.randomize if self.final_eval.randomize < 0 else self.final_eval.randomize
+
+
+# keys written into config.yaml for information only; ignored when a config is read back
+DERIVED_KEYS = ("env_resolved",)
+
+
+def _check(path: str, f: dataclasses.Field, value) -> None:
+    meta = f.metadata
+    choices = meta.get("choices")
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{path}={value!r} is not allowed; choose one of {list(choices)}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if isinstance(value, bool) or (lo is None and hi is None):
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{path}={value!r} must be a finite number in [{lo}, {hi}]")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ConfigError(f"{path}={value!r} is out of range; allowed [{lo}, {hi}]")
+
+
+def _check_net_arch(path: str, value) -> tuple[int, ...]:
+    if not value or not all(float(v).is_integer() and 1 <= v <= 4096 for v in value):
+        raise ConfigError(f"{path}={list(value)!r} must be a non-empty list of layer sizes, each an integer in [1, 4096]")
+    return tuple(int(v) for v in value)
+
+
+def validate(cfg: TrainConfig) -> TrainConfig:
+    """Check every field and the cross-field rules; also builds the env configs to check ``env``."""
+    for sec in dataclasses.fields(cfg):
+        sub = getattr(cfg, sec.name)
+        if not dataclasses.is_dataclass(sub):
+            continue
+        for f in dataclasses.fields(sub):
+            path = f"{sec.name}.{f.name}"
+            if f.name == "net_arch":
+                setattr(sub, f.name, _check_net_arch(path, getattr(sub, f.name)))
+            else:
+                _check(path, f, getattr(sub, f.name))
+    t, p = cfg.train, cfg.ppo
+    if t.algo == "ppo":
+        rollout = p.n_steps * t.n_envs
+        if rollout < 2:
+            raise ConfigError(f"ppo.n_steps * train.n_envs = {rollout} must be >= 2")
+        if p.batch_size > rollout:
+            raise ConfigError(f"ppo.batch_size={p.batch_size} must be <= ppo.n_steps * train.n_envs = {rollout}")
+    if t.algo == "sac" and cfg.sac.batch_size > cfg.sac.buffer_size:
+        raise ConfigError(f"sac.batch_size={cfg.sac.batch_size} must be <= sac.buffer_size={cfg.sac.buffer_size}")
+    if not isinstance(cfg.env, dict):
+        raise ConfigError(f"env must be a mapping of KnotEnvConfig overrides, got {cfg.env!r}")
+    for fid in {t.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity}:
+        make_config(dict(cfg.env), fidelity=fid)  # raises ConfigError naming the env field
+    return cfg
+
+
+def resolve(*sources: dict[str, Any] | str | Path | None) -> TrainConfig:
+    """Defaults, then each source in order (a YAML path or a nested/dotted dict); validated."""
+    cfg = TrainConfig()
+    env: dict[str, Any] = {}
+    for src in sources:
+        if src is None:
+            continue
+        data = load_yaml(src) if isinstance(src, (str, Path)) else src
+        if not isinstance(data, dict):
+            raise ConfigError(f"a config source must be a mapping, got {type(data).__name__}")
+        flat = flatten(copy.deepcopy(data))
+        train_part: dict[str, Any] = {}
+        for key, value in flat.items():
+            head = key.split(".", 1)[0]
+            if head in DERIVED_KEYS:
+                continue
+            if head == "env":
+                if key == "env" and value in (None, {}):
+                    continue
+                if "." not in key:
+                    raise ConfigError("env must be a mapping of KnotEnvConfig overrides, e.g. env.task.time_limit: 1.0")
+                env[key.split(".", 1)[1]] = value
+            else:
+                train_part[key] = value
+        apply_overrides(cfg, train_part)
+    cfg.env = env
+    return validate(cfg)
+
+
+def _plain(v):
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        d = out
+        *head, last = key.split(".")
+        for h in head:
+            d = d.setdefault(h, {})
+        d[last] = _plain(value)
+    return out
+
+
+def to_resolved_dict(cfg: TrainConfig) -> dict[str, Any]:
+    """Every field: the training sections, the env overrides and the full env config per fidelity used."""
+    out = {sec.name: _plain(dataclasses.asdict(getattr(cfg, sec.name)))
+           for sec in dataclasses.fields(cfg) if sec.name != "env"}
+    out["env"] = _nest(cfg.env)
+    fids = dict.fromkeys([cfg.train.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity])
+    out["env_resolved"] = {fid: to_dict(make_config(dict(cfg.env), fidelity=fid)) for fid in fids}
+    return out
+
+
+__all__ = ["ENV_IDS", "TrainConfig", "resolve", "to_resolved_dict", "validate"]

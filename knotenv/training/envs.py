@@ -1,0 +1,50 @@
+"""Vectorized training/eval envs built from a :class:`~knotenv.training.config.TrainConfig`.
+
+Per sub-env: ``gym.make`` → ``ResidualAction`` (residual mode) → SB3 ``Monitor``;
+then ``DummyVecEnv``/``SubprocVecEnv`` and optionally ``VecNormalize`` around
+the whole vector. The residual base therefore sees raw observations while the
+learned policy sees normalized ones.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+from knotenv.training.config import TrainConfig
+
+
+def make_env(cfg: TrainConfig, fidelity: str, randomize: int) -> gym.Env:
+    import knotenv  # noqa: F401  (registers the env ids in a fresh subprocess)
+    from knotenv.wrappers import ResidualAction
+
+    env = gym.make(cfg.train.env_id, randomize=randomize, fidelity=fidelity, config=dict(cfg.env))
+    if cfg.train.mode == "residual":
+        env = ResidualAction(env, cfg.residual.base, cfg.residual.scale)
+    return Monitor(env)
+
+
+def _thunk(cfg: TrainConfig, fidelity: str, randomize: int):
+    return lambda: make_env(cfg, fidelity, randomize)
+
+
+def make_vec_env(cfg: TrainConfig, n_envs: int, fidelity: str, randomize: int, seed: int,
+                 vec_env: str = "dummy") -> VecEnv:
+    """``n_envs`` seeded sub-envs (seeds ``seed, seed+1, ...``) in one VecEnv."""
+    fns = [_thunk(cfg, fidelity, randomize) for _ in range(n_envs)]
+    venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+def normalize(venv: VecEnv, cfg: TrainConfig, gamma: float, training: bool = True) -> VecEnv:
+    """Wrap in VecNormalize when ``normalize.obs`` or ``normalize.reward`` is on (eval: frozen, raw reward)."""
+    n = cfg.normalize
+    if not (n.obs or n.reward):
+        return venv
+    return VecNormalize(venv, training=training, norm_obs=n.obs, norm_reward=n.reward and training,
+                        clip_obs=n.clip_obs, gamma=gamma)
+
+
+__all__ = ["make_env", "make_vec_env", "normalize"]

@@ -1,0 +1,233 @@
+"""One training run: build envs and model, learn with callbacks, save the run folder, evaluate.
+
+``train.py`` is the command line around :func:`run`.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from knotenv.config import ConfigError
+from knotenv.training import run_dir as rd
+from knotenv.training.callbacks import (
+    AtomicCheckpointCallback,
+    SuccessEvalCallback,
+    ThroughputCallback,
+    save_checkpoint,
+)
+from knotenv.training.config import TrainConfig, to_resolved_dict
+from knotenv.training.envs import make_vec_env, normalize
+
+EVAL_SEED_OFFSET = 1_000_000  # the periodic eval env's seeds never collide with training seeds
+
+
+def _algo_class(name: str):
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[name]
+
+
+def _gamma(cfg: TrainConfig) -> float:
+    return cfg.ppo.gamma if cfg.train.algo == "ppo" else cfg.sac.gamma
+
+
+def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
+    t = cfg.train
+    common = {"tensorboard_log": tb_dir, "seed": t.seed, "device": t.device, "verbose": t.verbose}
+    if t.algo == "ppo":
+        from stable_baselines3 import PPO
+
+        p = cfg.ppo
+        arch = list(p.net_arch)
+        return PPO("MlpPolicy", venv, learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
+                   n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range,
+                   ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, use_sde=p.use_sde,
+                   policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init}, **common)
+    from stable_baselines3 import SAC
+
+    s = cfg.sac
+    ent = f"auto_{s.ent_coef_init}" if s.ent_coef_auto else s.ent_coef_init
+    return SAC("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
+               learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
+               train_freq=s.train_freq, gradient_steps=s.gradient_steps, ent_coef=ent,
+               policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init}, **common)
+
+
+def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
+    """``policy_meta.json``: what ``policies.loading.load_policy`` needs to rebuild the policy."""
+    t = cfg.train
+    residual = {"base": cfg.residual.base, "scale": cfg.residual.scale} if t.mode == "residual" else None
+    return {"residual": residual, "algo": t.algo, "mode": t.mode, "env_id": t.env_id, "randomize": t.randomize,
+            "train_fidelity": t.fidelity, "normalize_obs": cfg.normalize.obs, "num_timesteps": int(model.num_timesteps)}
+
+
+def _versions() -> dict[str, str | None]:
+    out = {}
+    for pkg in ("knotenv", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy"):
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def plot_learning_curve(npz_path: Path, png_path: Path, title: str) -> Path | None:
+    """Success rate (and mean return) vs timesteps from the EvalCallback's ``evaluations.npz``."""
+    if not npz_path.is_file():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with np.load(npz_path) as d:
+        steps = d["timesteps"]
+        ret = d["results"].mean(axis=1)
+        succ = d["successes"].mean(axis=1) if "successes" in d else None
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
+    if succ is not None:
+        ax.plot(steps, 100 * succ, "o-", color="C0", label="success rate")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("eval success rate (%)")
+    ax.set_ylim(-5, 105)
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    ax2.plot(steps, ret, "s--", color="C1", alpha=0.6, label="mean return")
+    ax2.set_ylabel("eval mean return")
+    lines = ax.get_lines() + ax2.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower right")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    rd.atomic_write(png_path, lambda tmp: fig.savefig(tmp, format="png"))
+    plt.close(fig)
+    return png_path
+
+
+def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> dict[str, Any] | None:
+    """The harness on the trained policy and the baseline (``eval.json``); the transfer gap (``transfer.json``)."""
+    fe = cfg.final_eval
+    if fe.episodes <= 0:
+        return None
+    from knotenv.evaluate import evaluate
+
+    model = str(run / "model.zip")
+    specs = [model] + ([fe.baseline] if fe.baseline != "none" else [])
+    common = {"env_id": cfg.train.env_id, "episodes": fe.episodes, "seed": fe.seed,
+              "randomize": cfg.final_randomize, "config": dict(cfg.env) or None}
+    report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", rerun=rerun, **common)
+    out = {"eval": report}
+    if fe.transfer and cfg.train.fidelity != fe.fidelity:
+        at_train = evaluate([model], fidelity=cfg.train.fidelity, json_out=run / "eval_train_fidelity.json", **common)
+        s_train = at_train["policies"][model]["success_rate"]
+        s_eval = report["policies"][model]["success_rate"]
+        gap = {"policy": model, "episodes": fe.episodes, "randomize": cfg.final_randomize,
+               f"success_{cfg.train.fidelity}": s_train, f"success_{fe.fidelity}": s_eval,
+               "gap": s_train - s_eval, "train_fidelity": cfg.train.fidelity, "eval_fidelity": fe.fidelity}
+        rd.write_json(run / "transfer.json", gap)
+        print(f"transfer gap ({cfg.train.fidelity} → {fe.fidelity}): success {100 * s_train:.0f} % → "
+              f"{100 * s_eval:.0f} % (gap {100 * gap['gap']:+.0f} points)")
+        out["transfer"] = gap
+    return out
+
+
+def _make_envs(cfg: TrainConfig, seed: int):
+    t = cfg.train
+    venv = make_vec_env(cfg, t.n_envs, t.fidelity, t.randomize, seed, t.vec_env)
+    eval_env = None
+    if cfg.eval.freq > 0:
+        eval_env = make_vec_env(cfg, 1, cfg.eval.fidelity, cfg.eval_randomize, seed + EVAL_SEED_OFFSET, "dummy")
+    return venv, eval_env
+
+
+def run(cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None = None,
+        command: str = "") -> dict[str, Any]:
+    """Train (or continue) into ``run`` and evaluate. Returns the summary also written to ``run.json``."""
+    import torch
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    t = cfg.train
+    torch.set_num_threads(t.torch_threads)
+    run = Path(run)
+    info: dict[str, Any] = {"command": command, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+                            "versions": _versions(), "resumed": resume}
+    ckpt = rd.latest_checkpoint(run) if resume else None
+    if resume and ckpt is None:
+        raise ConfigError(f"--resume {run}: no checkpoint in {run / rd.CHECKPOINTS}; nothing to resume")
+    if not resume:
+        run.mkdir(parents=True, exist_ok=True)
+        rd.write_yaml(run / "config.yaml", to_resolved_dict(cfg),
+                      header=f"# resolved training config (every field)\n# command: {command}\n")
+    start_steps = ckpt[0] if ckpt else 0
+    seed = t.seed + start_steps  # a resumed run does not replay the first segment's random stream
+    set_random_seed(seed)
+    venv, eval_env = _make_envs(cfg, seed)
+    gamma = _gamma(cfg)
+    tb = str(run / "tb")
+    if ckpt:
+        steps, zip_path, vn_path = ckpt
+        if vn_path is not None:
+            venv = VecNormalize.load(str(vn_path), venv)
+            venv.training = True
+        elif cfg.normalize.obs or cfg.normalize.reward:
+            raise ConfigError(f"--resume {run}: checkpoint {zip_path.name} has no VecNormalize stats next to it")
+        model = _algo_class(t.algo).load(str(zip_path), env=venv, device=t.device, tensorboard_log=tb)
+        model.set_random_seed(seed)
+        print(f"resuming {run} from {zip_path.name} at {model.num_timesteps} steps")
+    else:
+        venv = normalize(venv, cfg, gamma, training=True)
+        model = build_model(cfg, venv, tb)
+    if eval_env is not None:
+        eval_env = normalize(eval_env, cfg, gamma, training=False)
+
+    callbacks = [AtomicCheckpointCallback(run, cfg.checkpoint.freq, t.n_envs, verbose=t.verbose)]
+    if eval_env is not None:
+        callbacks.append(SuccessEvalCallback(eval_env, run, cfg.eval.freq, t.n_envs, cfg.eval.episodes,
+                                             deterministic=cfg.eval.deterministic, verbose=t.verbose))
+    meter = ThroughputCallback()
+    callbacks.append(meter)
+    remaining = t.total_timesteps - model.num_timesteps
+    interrupted = False
+    if remaining > 0:
+        try:
+            model.learn(remaining, callback=callbacks, progress_bar=t.progress_bar, tb_log_name="run",
+                        reset_num_timesteps=not ckpt)
+        except KeyboardInterrupt:
+            interrupted = True
+    else:
+        print(f"{run} is already at {model.num_timesteps} >= train.total_timesteps={t.total_timesteps} steps")
+    save_checkpoint(model, run)
+    if interrupted:
+        venv.close()
+        print(f"\ninterrupted at {model.num_timesteps} steps; continue with: python train.py --resume {run}")
+        raise KeyboardInterrupt
+    rd.save_model(model, run / "model.zip")
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        rd.save_vecnormalize(vn, run / "vecnormalize.pkl")
+    rd.write_json(run / "policy_meta.json", policy_meta(cfg, model))
+    venv.close()
+    if eval_env is not None:
+        eval_env.close()
+    info.update({"num_timesteps": int(model.num_timesteps), "train_wall_s": meter.wall_s,
+                 "train_steps_per_s": meter.steps_per_s, "vec_env": t.vec_env, "n_envs": t.n_envs})
+    plot_learning_curve(run / "eval" / "evaluations.npz", run / "learning_curve.png",
+                        f"{t.algo.upper()} {t.mode} {t.env_id} randomize={t.randomize} ({run.name})")
+    t0 = time.perf_counter()
+    result = final_evaluation(cfg, run, rerun=rerun)
+    info["final_eval_wall_s"] = time.perf_counter() - t0
+    if result is not None:
+        info["success_rate"] = {k: v["success_rate"] for k, v in result["eval"]["policies"].items()}
+        if "transfer" in result:
+            info["transfer"] = result["transfer"]
+    info["finished"] = time.strftime("%Y-%m-%d %H:%M:%S")
+    rd.write_json(run / "run.json", info)
+    return info
+
+
+__all__ = ["build_model", "final_evaluation", "plot_learning_curve", "policy_meta", "run"]

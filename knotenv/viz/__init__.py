@@ -1,0 +1,30 @@
+"""Episode visualization in Rerun, outside the env: it only reads the simulation.
+
+* :func:`capture_frame` — a snapshot dict of a knot env's state and the step's scalars
+* :class:`RerunLogger` — writes snapshots to an ``rr.RecordingStream``
+* :class:`EpisodeRecorder` — ``on_reset`` / ``on_step`` / ``close`` hooks; target ``*.rrd``, ``"spawn"`` or ``"serve"``
+* :class:`RerunRecord` — gymnasium wrapper recording every step
+* :func:`log_carpet` — the loom-cycle carpet grid as an image
+
+See ``docs/rerun.md`` for the entity paths and timelines.
+"""
+
+from knotenv.viz.carpet import carpet_image, log_carpet
+from knotenv.viz.frames import KNOT_CLASS_CODE, capture_frame, mechanism_geometry
+from knotenv.viz.recorder import EpisodeRecorder, open_stream
+from knotenv.viz.rerun_logger import RerunLogger, default_blueprint, tension_color
+from knotenv.viz.wrapper import RerunRecord
+
+__all__ = [
+    "KNOT_CLASS_CODE",
+    "EpisodeRecorder",
+    "RerunLogger",
+    "RerunRecord",
+    "capture_frame",
+    "carpet_image",
+    "default_blueprint",
+    "log_carpet",
+    "mechanism_geometry",
+    "open_stream",
+    "tension_color",
+]

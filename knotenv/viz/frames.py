@@ -1,0 +1,207 @@
+"""Read-only snapshots of a knot env's state, for logging.
+
+:func:`capture_frame` copies everything a viewer needs out of ``env.unwrapped.sim``
+(yarn, warps, fell, mechanism poses, yarn–warp contacts) plus the scalars of the
+step's ``info``. It never writes to ``MjModel``/``MjData`` and calls no MuJoCo
+function that does (only ``mj_contactForce``, which reads), so recording an
+episode cannot change it. :func:`mechanism_geometry` describes the (constant)
+geoms of every ``weaver/`` body in that body's frame, logged once per episode.
+
+Everything is in world metres and SI units; quaternions are ``(x, y, z, w)``
+(Rerun's order; MuJoCo stores ``(w, x, y, z)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+KNOT_CLASS_CODE = {"none": 0, "asymmetric": 1, "symmetric": 2}
+MECH_PREFIX = "weaver/"
+
+
+def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=np.float64)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def mat_to_xyzw(mat: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=np.float64).reshape(9))
+    return wxyz_to_xyzw(q)
+
+
+@dataclass
+class GeomShape:
+    """One mechanism geom in its body's frame. ``kind``: "box", "capsule" or "sphere"."""
+
+    kind: str
+    name: str
+    pos: np.ndarray  # (3,) centre, body frame
+    quat: np.ndarray  # (4,) xyzw, body frame
+    size: np.ndarray  # box: half sizes (3,); capsule: (radius, half length); sphere: (radius,)
+    rgba: np.ndarray  # (4,) floats 0..1
+
+
+_KIND = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
+         int(mujoco.mjtGeom.mjGEOM_CYLINDER): "capsule", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere"}
+
+
+def _unwrapped(env):
+    return env.unwrapped if hasattr(env, "unwrapped") else env
+
+
+def mechanism_bodies(model: mujoco.MjModel) -> dict[str, int]:
+    """Short name (``weaver/`` stripped) → body id, for every mechanism body."""
+    out = {}
+    for b in range(model.nbody):
+        name = model.body(b).name
+        if name.startswith(MECH_PREFIX):
+            out[name[len(MECH_PREFIX):]] = b
+    return out
+
+
+def mechanism_geometry(model: mujoco.MjModel) -> dict[str, list[GeomShape]]:
+    """Geoms of each mechanism body in its body frame.
+
+    Skipped: the 1 mm mass-carrier spheres of the arm's x/y stages (hidden group-3
+    spheres that exist only to give the slides inertia).
+    """
+    bodies = mechanism_bodies(model)
+    out: dict[str, list[GeomShape]] = {name: [] for name in bodies}
+    by_id = {b: name for name, b in bodies.items()}
+    for g in range(model.ngeom):
+        body = by_id.get(int(model.geom_bodyid[g]))
+        kind = _KIND.get(int(model.geom_type[g]))
+        if body is None or kind is None:
+            continue
+        if kind == "sphere" and model.geom_group[g] == 3 and model.geom_contype[g] == 0:
+            continue
+        size = model.geom_size[g]
+        size = {"box": size[:3], "capsule": size[:2], "sphere": size[:1]}[kind].copy()
+        out[body].append(GeomShape(kind, model.geom(g).name, model.geom_pos[g].copy(),
+                                   wxyz_to_xyzw(model.geom_quat[g]), size, model.geom_rgba[g].copy()))
+    return out
+
+
+def _geom_id(model, name: str) -> int:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+
+def _prefix_mask(model, prefix: str) -> np.ndarray:
+    return np.array([model.geom(g).name.startswith(prefix) or model.body(model.geom_bodyid[g]).name.startswith(prefix)
+                     for g in range(model.ngeom)], dtype=bool)
+
+
+class _ModelCache:
+    """Per-model constants (masks, ids), computed once per MjModel."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+        self.yarn = _prefix_mask(model, "yarn/")
+        self.loom = _prefix_mask(model, "loom/")
+        self.fell = _geom_id(model, "fell/fell_box")
+        self.weft = _geom_id(model, "fell/weft")
+        self.bodies = mechanism_bodies(model)
+        self.body_ids = np.array(list(self.bodies.values()), dtype=int)
+
+
+_CACHE: dict[int, _ModelCache] = {}
+
+
+def _cache(model) -> _ModelCache:
+    c = _CACHE.get(id(model))
+    if c is None or c.model is not model:
+        if len(_CACHE) > 16:
+            _CACHE.clear()
+        c = _CACHE[id(model)] = _ModelCache(model)
+    return c
+
+
+def yarn_warp_contacts(model, data, cache: _ModelCache | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(C,3) positions and (C,3) world forces *on the yarn* of every yarn–warp contact."""
+    c = cache or _cache(model)
+    n = data.ncon
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    geom = data.contact.geom[:n]
+    yarn1 = c.yarn[geom[:, 0]] & c.loom[geom[:, 1]]
+    yarn2 = c.yarn[geom[:, 1]] & c.loom[geom[:, 0]]
+    idx = np.flatnonzero(yarn1 | yarn2)
+    pos = data.contact.pos[idx].copy()
+    force = np.zeros((len(idx), 3))
+    f6 = np.zeros(6)
+    for j, i in enumerate(idx):
+        mujoco.mj_contactForce(model, data, int(i), f6)
+        # contact frame rows: normal (geom1 → geom2), then two tangents; the force acts on geom2
+        f = data.contact.frame[i].reshape(3, 3).T @ f6[:3]
+        force[j] = f if yarn2[i] else -f
+    return pos, force
+
+
+def capture_frame(env, info: dict | None = None, policy=None) -> dict:
+    """Snapshot of a (possibly wrapped) knot env; ``info`` adds the scalars, ``policy`` the phase.
+
+    Keys: ``sim_time``, ``yarn`` (N+1,3), ``yarn_radius``, ``tails`` (2,3: end 0, end 1),
+    ``warps`` (W,M,3), ``warp_radius``, ``tensions`` (W,), ``nominal_tension``,
+    ``break_tension``, ``target_warps``, ``fell`` / ``weft`` (world pose and size),
+    ``mech`` (short body name → (pos (3,), quat xyzw (4,))), ``contacts``
+    (``pos``, ``force`` (C,3), N on the yarn), ``ctrl`` (actuator → command),
+    ``knot_site``, ``knot_class`` (str or None), ``phase`` (str or None) and
+    ``scalars`` (plot path below ``plots/`` → float).
+    """
+    u = _unwrapped(env)
+    sim = u.sim
+    m, d = sim.model, sim.data
+    c = _cache(m)
+    cfg = u.cfg
+    yarn = sim.yarn_points()
+    tensions = sim.warp_tensions()
+    ctrl = d.ctrl[sim.act_ids].copy()
+    names = [a.removeprefix(MECH_PREFIX) for a in sim.actuator_names]
+    fell_q = mat_to_xyzw(d.geom_xmat[c.fell])
+    weft_ax = d.geom_xmat[c.weft].reshape(3, 3)[:, 2] * m.geom_size[c.weft, 1]
+    pos, force = yarn_warp_contacts(m, d, c)
+    frame = {
+        "sim_time": float(d.time),
+        "yarn": yarn,
+        "yarn_radius": float(cfg.yarn.radius),
+        "tails": yarn[[0, -1]].copy(),
+        "warps": sim.warp_points(),
+        "warp_radius": float(cfg.warp.radius),
+        "tensions": tensions,
+        "nominal_tension": float(cfg.warp.tension),
+        "break_tension": float(cfg.warp.break_tension),
+        "target_warps": tuple(int(k) for k in sim.target_warps),
+        "fell": {"center": d.geom_xpos[c.fell].copy(), "half_size": m.geom_size[c.fell].copy(), "quat": fell_q},
+        "weft": {"start": d.geom_xpos[c.weft] - weft_ax, "end": d.geom_xpos[c.weft] + weft_ax,
+                 "radius": float(m.geom_size[c.weft, 0]), "quat": mat_to_xyzw(d.geom_xmat[c.weft])},
+        "mech": {name: (d.xpos[b].copy(), wxyz_to_xyzw(d.xquat[b])) for name, b in c.bodies.items()},
+        "contacts": {"pos": pos, "force": force},
+        "ctrl": dict(zip(names, ctrl.tolist(), strict=True)),
+        "knot_site": np.asarray(u.knot_site, dtype=float).copy(),
+        "knot_class": None,
+        "phase": None,
+    }
+    scalars: dict[str, float] = {f"ctrl/{k}": v for k, v in frame["ctrl"].items()}
+    scalars.update({f"tension/w{k}": float(t) for k, t in enumerate(tensions)})
+    if info:
+        if "sim_time" in info:
+            frame["sim_time"] = float(info["sim_time"])
+        if "wraps" in info:
+            scalars["wraps/left"], scalars["wraps/right"] = (float(w) for w in info["wraps"])
+        if "knot_class" in info:
+            frame["knot_class"] = str(info["knot_class"])
+            scalars["knot_class"] = float(KNOT_CLASS_CODE.get(frame["knot_class"], 0))
+        terms = info.get("reward_terms")
+        if terms:
+            scalars.update({f"reward/{k}": float(v) for k, v in terms.items()})
+            scalars["reward/total"] = float(sum(terms.values()))
+        if info.get("knot_height") is not None:
+            scalars["knot_height"] = float(info["knot_height"])
+    if policy is not None and hasattr(policy, "phase_name"):
+        frame["phase"] = str(policy.phase_name())
+    frame["scalars"] = scalars
+    return frame

@@ -1,0 +1,197 @@
+"""Record knot-env episodes into Rerun: ``EpisodeRecorder`` and its sinks.
+
+``target`` picks the sink:
+
+* a path ending in ``.rrd``: save to that file (written to ``<path>.tmp`` and moved into
+  place by :meth:`EpisodeRecorder.close`, so a crashed run leaves no half file);
+* ``"spawn"``: start a local Rerun viewer (needs a display) and stream into it;
+* ``"serve"``: serve the recording over gRPC from this process, so a viewer elsewhere
+  (``rerun --connect <url>`` or the web viewer) can attach on a headless box. The URL is
+  printed; :meth:`close` then keeps serving until Ctrl-C (``block_on_close=False`` returns at once).
+
+One recorder is one Rerun recording. It may hold several episodes: each ``on_reset``
+starts the next one (timeline ``episode``), ``step`` keeps counting and ``sim_time``
+runs on from where the previous episode ended, so every timeline stays monotonic.
+Recording only reads the simulation (see :mod:`knotenv.viz.frames`).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import time
+import uuid
+
+import mujoco
+import rerun as rr
+
+from knotenv.viz.carpet import CarpetTracker
+from knotenv.viz.frames import capture_frame
+from knotenv.viz.rerun_logger import RerunLogger, default_blueprint
+
+TARGETS = "a path ending in .rrd, 'spawn' or 'serve'"
+
+
+def _check_target(target: str):
+    if not isinstance(target, str) or not (target.endswith(".rrd") or target in ("spawn", "serve")):
+        raise ValueError(f"rerun target={target!r} is not allowed; use {TARGETS}")
+
+
+def has_display() -> bool:
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_stream(target: str, name: str, blueprint=None) -> tuple[rr.RecordingStream, str | None]:
+    """A new ``RecordingStream`` connected to ``target``; returns it and the serve URL (or None)."""
+    _check_target(target)
+    stream = rr.RecordingStream("knotenv", recording_id=f"{name}-{uuid.uuid4().hex[:8]}")
+    stream.send_recording_name(name)
+    url = None
+    if target == "spawn":
+        if not has_display():
+            raise RuntimeError("--rerun spawn needs a display (DISPLAY/WAYLAND_DISPLAY is not set); on a headless "
+                               "machine use --rerun serve (then attach a viewer) or --rerun out.rrd")
+        if shutil.which("rerun") is None and not os.path.exists(os.path.join(os.path.dirname(sys.executable), "rerun")):
+            raise RuntimeError("--rerun spawn needs the `rerun` viewer executable (pip install rerun-sdk)")
+        try:
+            stream.spawn(default_blueprint=blueprint)
+        except Exception as e:  # noqa: BLE001 - re-raised with the fix
+            raise RuntimeError(f"could not spawn the Rerun viewer ({e}); use --rerun serve or --rerun out.rrd") from e
+    elif target == "serve":
+        url = stream.serve_grpc(default_blueprint=blueprint)
+    else:
+        stream.save(target + ".tmp", default_blueprint=blueprint)
+    return stream, url
+
+
+class EpisodeRecorder:
+    """Hooks for an episode loop: ``on_reset`` after ``env.reset``, ``on_step`` after each ``env.step``.
+
+    ``name`` names the recording (shown in the viewer). ``images_every=n`` also logs the
+    ``closeup`` camera (MuJoCo offscreen render, needs ``MUJOCO_GL=egl`` when headless)
+    every n-th step at ``camera/closeup``; off by default (it costs ~0.1 s per image on CPU).
+    ``target_pattern`` is passed to :func:`~knotenv.viz.carpet.log_carpet` for loom-cycle envs.
+    """
+
+    def __init__(self, target: str, name: str, images_every: int | None = None, *, target_pattern=None,
+                 force_scale: float = 0.02, flush_every: int = 20, block_on_close: bool | None = None,
+                 image_size: tuple[int, int] = (360, 480)):
+        _check_target(target)
+        if images_every is not None and (not isinstance(images_every, int) or images_every < 1):
+            raise ValueError(f"images_every={images_every!r} must be None or an integer >= 1")
+        self.target = target
+        self.name = name
+        self.images_every = images_every
+        self.image_size = image_size
+        self.block_on_close = (target == "serve") if block_on_close is None else bool(block_on_close)
+        self.stream, self.url = open_stream(target, name, default_blueprint(images=images_every is not None))
+        if self.url:
+            print(f"rerun: serving at {self.url}\n  attach with:  rerun --connect {self.url}\n"
+                  f"  or open the web viewer: https://app.rerun.io/version/{rr.__version__}/?url={self.url}",
+                  flush=True)
+        self.logger = RerunLogger(self.stream, force_scale=force_scale, flush_every=flush_every)
+        self.carpet = CarpetTracker(self.stream, target_pattern)
+        self.episode = -1
+        self.step = -1
+        self.episode_step = 0
+        self._offset = 0.0
+        self._last_time = None
+        self._renderer = None
+        self._render_model = None
+        self._closed = False
+        self._blueprint_carpet = False
+
+    # ------------------------------------------------------------------ hooks
+    def on_reset(self, env, obs, info, policy=None):
+        self._require_open()
+        self.logger.flush()
+        self.episode += 1
+        self.episode_step = 0
+        self.step += 1
+        if self._last_time is not None:
+            self._offset = self._last_time + env.unwrapped.sim.dt
+        frame = capture_frame(env, info, policy)
+        self._set_time(frame)
+        self.logger.log_static(env, frame)
+        self.logger.log_text("events", f"episode {self.episode} ({self.name}) starts")
+        self._log(env, frame, info)
+
+    def on_step(self, env, obs, action, reward, info, policy=None):
+        self._require_open()
+        if self.episode < 0:
+            raise RuntimeError("EpisodeRecorder.on_step called before on_reset")
+        self.step += 1
+        self.episode_step += 1
+        frame = capture_frame(env, info, policy)
+        self._set_time(frame)
+        self._log(env, frame, info)
+        if "failure_reason" in info:
+            self.logger.log_text("events", _outcome(info), level="INFO" if info.get("is_success") else "WARN")
+
+    def close(self):
+        """Flush; for a file, move it into place; for ``serve`` keep serving until Ctrl-C if ``block_on_close``."""
+        if self._closed:
+            return
+        self._closed = True
+        self.logger.flush()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.stream.flush()
+        if self.target == "serve" and self.block_on_close:
+            print("rerun: recording done; still serving it, press Ctrl-C to stop", flush=True)
+            try:
+                while True:
+                    time.sleep(0.5)
+            except KeyboardInterrupt:
+                pass
+        self.stream.disconnect()
+        if self.target.endswith(".rrd"):
+            os.replace(self.target + ".tmp", self.target)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------------ internals
+    def _require_open(self):
+        if self._closed:
+            raise RuntimeError("EpisodeRecorder is closed")
+
+    def _set_time(self, frame: dict):
+        t = self._offset + frame["sim_time"]
+        self._last_time = t
+        self.logger.set_time(self.step, t, self.episode)
+
+    def _log(self, env, frame: dict, info: dict):
+        self.logger.log_frame(frame)
+        if isinstance(info, dict) and info.get("carpet") is not None:
+            if not self._blueprint_carpet:
+                self.stream.send_blueprint(default_blueprint(images=self.images_every is not None, carpet=True))
+                self._blueprint_carpet = True
+            self.carpet.update(info["carpet"], info.get("target_pattern"))
+        if self.images_every and self.episode_step % self.images_every == 0:
+            self.logger.log_image("camera/closeup", self._render(env))
+
+    def _render(self, env):
+        sim = env.unwrapped.sim
+        if self._renderer is None or self._render_model is not sim.model:
+            if self._renderer is not None:
+                self._renderer.close()
+            h, w = self.image_size
+            self._renderer = mujoco.Renderer(sim.model, h, w)
+            self._render_model = sim.model
+        self._renderer.update_scene(sim.data, camera="closeup")
+        return self._renderer.render()
+
+
+def _outcome(info: dict) -> str:
+    kt = info.get("knot_time")
+    kt = "-" if kt is None else f"{kt:.3f} s"
+    return (f"episode end: class={info.get('knot_class')} holds={info.get('knot_holds')} knot_time={kt} "
+            f"success={info.get('is_success')} failure={info.get('failure_reason')}")

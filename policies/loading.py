@@ -1,0 +1,167 @@
+"""Turn a policy *spec* string into an object with SB3's ``predict``.
+
+A spec is one of :data:`BUILTIN` or a path to an SB3 ``.zip`` (PPO or SAC).
+Next to a zip may sit
+
+* ``vecnormalize.pkl`` or ``<stem>_vecnormalize.pkl``: the observation
+  statistics of a ``VecNormalize`` used in training; observations are then
+  normalized the same way before the model sees them;
+* ``policy_meta.json`` or ``<stem>_policy_meta.json``, e.g.
+  ``{"residual": {"base": "scripted-symmetric", "scale": 0.2}}``: the model was
+  trained through ``knotenv.wrappers.ResidualAction``, so the loaded policy
+  returns ``clip(base_action + scale * model_action, -1, 1)`` exactly as that
+  wrapper does.
+
+Stable-Baselines3 is imported only when a zip is loaded (it pulls in torch).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from policies.base import RandomPolicy
+
+BUILTIN = ("scripted-symmetric", "scripted-asymmetric", "random")
+
+
+def _allowed() -> str:
+    return f"one of {list(BUILTIN)} or a path to an SB3 .zip"
+
+
+def check_spec(spec: str) -> None:
+    """Raise ``ValueError`` for a spec that cannot name a policy, without loading anything."""
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"policy spec {spec!r} is not allowed; give {_allowed()}")
+    if spec in BUILTIN:
+        return
+    if not spec.endswith(".zip"):
+        raise ValueError(f"policy spec {spec!r} is not allowed; give {_allowed()}")
+    if not Path(spec).is_file():
+        raise ValueError(f"policy spec {spec!r}: no such file (give {_allowed()})")
+
+
+def _sidecar(zip_path: Path, name: str) -> Path | None:
+    for cand in (zip_path.with_name(f"{zip_path.stem}_{name}"), zip_path.with_name(name)):
+        if cand.is_file():
+            return cand
+    return None
+
+
+class _SpacesEnv(gym.Env):
+    """Stand-in env carrying only the spaces, so ``VecNormalize.load`` never touches the real env."""
+
+    def __init__(self, observation_space, action_space):
+        self.observation_space = observation_space
+        self.action_space = action_space
+
+    def reset(self, *, seed=None, options=None):
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        return self.observation_space.sample(), 0.0, True, False, {}
+
+
+class LoadedPolicy:
+    """An SB3 model plus optional observation normalization and residual base policy."""
+
+    def __init__(self, model, name: str, obs_norm=None, base=None, scale: float = 1.0):
+        self.model = model
+        self.name = name
+        self.obs_norm = obs_norm
+        self.base = base
+        self.scale = float(scale)
+
+    def reset(self):
+        if self.base is not None and hasattr(self.base, "reset"):
+            self.base.reset()
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        raw = np.asarray(obs, dtype=np.float32)
+        x = self.obs_norm.normalize_obs(raw).astype(np.float32) if self.obs_norm is not None else raw
+        action, state = self.model.predict(x, state=state, episode_start=episode_start, deterministic=deterministic)
+        if self.base is None:
+            return action, state
+        base_action, _ = self.base.predict(raw, episode_start=episode_start, deterministic=True)
+        # exactly knotenv.wrappers.ResidualAction: clip(clip(base) + scale * clip(a_res, -1, 1), -1, 1)
+        base_action = np.clip(np.asarray(base_action, dtype=np.float64), -1.0, 1.0)
+        residual = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return np.clip(base_action + self.scale * residual, -1.0, 1.0).astype(np.float32), state
+
+
+def _load_sb3(path: Path):
+    from stable_baselines3 import PPO, SAC
+
+    try:
+        return PPO.load(str(path), device="cpu")
+    except Exception as ppo_err:  # not a PPO archive: try SAC, report both if neither fits
+        try:
+            return SAC.load(str(path), device="cpu")
+        except Exception as sac_err:
+            raise ValueError(f"{path} is neither a PPO nor a SAC archive (PPO: {ppo_err}; SAC: {sac_err})") from None
+
+
+def _read_meta(path: Path | None) -> dict[str, Any]:
+    if path is None:
+        return {}
+    meta = json.loads(path.read_text())
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path} must hold a JSON object")
+    return meta
+
+
+def _load_zip(spec: str, env, seed: int) -> LoadedPolicy:
+    path = Path(spec)
+    model = _load_sb3(path)
+    obs_norm = None
+    norm_path = _sidecar(path, "vecnormalize.pkl")
+    if norm_path is not None:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        spaces = (env.observation_space, env.action_space)
+        obs_norm = VecNormalize.load(str(norm_path), DummyVecEnv([lambda: _SpacesEnv(*spaces)]))
+        obs_norm.training = False
+        obs_norm.norm_reward = False
+    meta = _read_meta(_sidecar(path, "policy_meta.json"))
+    base, scale = None, 1.0
+    residual = meta.get("residual")
+    if residual is not None:
+        if not isinstance(residual, dict) or "base" not in residual or "scale" not in residual:
+            raise ValueError(
+                f"policy_meta.json next to {spec}: 'residual' must look like "
+                f'{{"base": "scripted-symmetric", "scale": 0.2}}, got {residual!r}'
+            )
+        if residual["base"] not in BUILTIN:
+            raise ValueError(
+                f"policy_meta.json next to {spec}: residual base {residual['base']!r} must be one of {list(BUILTIN)}"
+            )
+        base = load_policy(residual["base"], env, seed)
+        scale = float(residual["scale"])
+    return LoadedPolicy(model, spec, obs_norm=obs_norm, base=base, scale=scale)
+
+
+def load_policy(spec: str, env, seed: int = 0):
+    """A policy with SB3's ``predict`` (and ``.name == spec``) acting in ``env``.
+
+    Scripted policies read the env's named observation layout, so ``env`` must be
+    the env the policy will act in. Raises ``ValueError`` for an unknown spec.
+    """
+    check_spec(spec)
+    if spec == "scripted-symmetric":
+        from policies.scripted import SymmetricKnotPolicy
+
+        policy = SymmetricKnotPolicy(env)
+    elif spec == "scripted-asymmetric":
+        from policies.scripted import AsymmetricKnotPolicy
+
+        policy = AsymmetricKnotPolicy(env)
+    elif spec == "random":
+        policy = RandomPolicy(env, seed)
+    else:
+        return _load_zip(spec, env, seed)
+    policy.name = spec
+    return policy

@@ -1,0 +1,62 @@
+"""Simulator wrapper: dt, state round trip, grasps, instability detection."""
+
+import numpy as np
+
+from knotenv.config import make_config
+from knotenv.sim import Simulator
+
+
+def test_dt_is_timestep_times_frame_skip():
+    cfg = make_config(fidelity="fast")
+    sim = Simulator(cfg)
+    assert sim.dt == cfg.sim.timestep * cfg.sim.frame_skip
+    sim.set_ctrl(sim.ctrl_default)
+    sim.step()
+    assert np.isclose(sim.time, sim.dt)
+
+
+def test_state_round_trip_reproduces_the_trajectory():
+    sim = Simulator(make_config(fidelity="fast"))
+    sim.set_ctrl(sim.ctrl_default)
+    sim.step()
+    s = sim.get_state()
+    sim.step()
+    sim.step()
+    a = sim.yarn_points()
+    sim.set_state(s)
+    sim.step()
+    sim.step()
+    assert np.array_equal(a, sim.yarn_points())
+
+
+def test_yarn_points_run_from_end0_to_end1_along_the_presented_pile():
+    cfg = make_config(fidelity="fast")
+    sim = Simulator(cfg)
+    pts = sim.yarn_points()
+    assert pts.shape == (cfg.yarn.segments + 1, 3)
+    assert pts[0, 0] < 0 < pts[-1, 0]  # end 0 presented on the left
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert np.allclose(seg, cfg.yarn.length / cfg.yarn.segments, rtol=1e-6)
+    assert np.allclose(sim.site("yarn/end0"), pts[0]) and np.allclose(sim.site("yarn/end1"), pts[-1])
+
+
+def test_closing_the_finger_grip_near_the_yarn_end_grasps_it():
+    sim = Simulator(make_config(fidelity="fast"))
+    ctrl = sim.ctrl_default.copy()
+    assert not any(sim.grasp_active().values())
+    ctrl[list(sim.actuator_names).index("weaver/finger_grip")] = 0.0  # close
+    sim.set_ctrl(ctrl)
+    for _ in range(5):
+        sim.step()
+    g = sim.grasp_active()
+    assert g["grasp_l"] and g["grasp_r"] and not g["pile_0"]
+
+
+def test_instability_is_detected_not_raised():
+    sim = Simulator(make_config(fidelity="fast"))
+    sim.data.qvel[:] = 1e9
+    ok = sim.step()
+    assert not ok and sim.unstable
+    assert not sim.step()  # stays refused until reset
+    sim.reset()
+    assert not sim.unstable and sim.step()
