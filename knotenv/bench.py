@@ -25,15 +25,45 @@ from knotenv.config import make_config
 
 FIDELITIES = ("standard", "fast")
 MODES = {
-    "quick": dict(runs=1, vec_fidelities=("fast",), vec_steps=100, vec_windows=1, mem_fidelities=("fast",),
-                  mem_steps=20, sweep_fidelity="fast", segments=(16, 24), warps=(2, 6), sweep_steps=200),
-    "full": dict(runs=5, vec_fidelities=("fast", "standard"), vec_steps=200, vec_windows=5,
-                 mem_fidelities=("fast", "standard"), mem_steps=30, sweep_fidelity="standard",
-                 segments=(16, 24, 32, 48, 64), warps=(2, 4, 6, 10), sweep_steps=500),
+    "quick": dict(
+        runs=1,
+        vec_fidelities=("fast",),
+        vec_steps=100,
+        vec_windows=1,
+        mem_fidelities=("fast",),
+        mem_steps=20,
+        sweep_fidelity="fast",
+        segments=(16, 24),
+        warps=(2, 6),
+        sweep_steps=200,
+    ),
+    "full": dict(
+        runs=5,
+        vec_fidelities=("fast", "standard"),
+        vec_steps=200,
+        vec_windows=5,
+        mem_fidelities=("fast", "standard"),
+        mem_steps=30,
+        sweep_fidelity="standard",
+        segments=(16, 24, 32, 48, 64),
+        warps=(2, 4, 6, 10),
+        sweep_steps=500,
+    ),
 }
 # per-run figures of an episode run that get a median/min/max summary
-EPISODE_FIGURES = ("physics_steps_per_s", "env_steps_per_s", "env_overhead", "env_overhead_cpu", "rtf",
-                   "knots_per_core_hour", "python_share", "episode_wall_s", "physics_wall_s", "env_wall_s")
+EPISODE_FIGURES = (
+    "physics_steps_per_s",
+    "physics_steps_per_cpu_s",
+    "env_steps_per_s",
+    "env_overhead",
+    "env_overhead_cpu",
+    "rtf",
+    "knots_per_core_hour",
+    "python_share",
+    "episode_wall_s",
+    "physics_wall_s",
+    "env_wall_s",
+)
 
 
 def _episodes_block(fidelity: str, runs: list[dict]) -> dict:
@@ -53,9 +83,14 @@ def _episodes_block(fidelity: str, runs: list[dict]) -> dict:
 def _knots_block(runs: list[dict]) -> dict:
     wall = sum(r["episode_wall_s"] for r in runs)
     ok = sum(r["success"] for r in runs)
-    return {**summary([r["knots_per_core_hour"] for r in runs]), "pooled": 3600.0 * ok / wall,
-            "successes": ok, "episodes": len(runs), "wall_s": wall,
-            "note": "verified (pull-tested) knots per wall hour of one core, scripted symmetric policy"}
+    return {
+        **summary([r["knots_per_core_hour"] for r in runs]),
+        "pooled": 3600.0 * ok / wall,
+        "successes": ok,
+        "episodes": len(runs),
+        "wall_s": wall,
+        "note": "verified (pull-tested) knots per wall hour of one core, scripted symmetric policy",
+    }
 
 
 def _profile_block(runs: list[dict]) -> dict:
@@ -66,10 +101,14 @@ def _profile_block(runs: list[dict]) -> dict:
     return {
         **shares,
         "python_share": py,
-        "of_env_step": {"collision": shares["collision_share"] * phys, "constraint": shares["constraint_share"] * phys,
-                        "rest_of_mj_step": shares["rest_share"] * phys, "python": py["median"]},
+        "of_env_step": {
+            "collision": shares["collision_share"] * phys,
+            "constraint": shares["constraint_share"] * phys,
+            "rest_of_mj_step": shares["rest_share"] * phys,
+            "python": py["median"],
+        },
         "source": "MuJoCo data.timer around the shadow mj_step loops (seconds, summed over runs); python_share: "
-                  "(env.step wall - MuJoCo STEP timer of the env's own mj_step calls) / env.step wall",
+        "(env.step wall - MuJoCo STEP timer of the env's own mj_step calls) / env.step wall",
     }
 
 
@@ -86,9 +125,15 @@ def run(quick: bool = False, runs: int | None = None, log=print) -> dict:
         p["runs"] = runs
     t0 = time.perf_counter()
     load: dict = {"start": loadavg()}
-    res: dict = {"schema": "knotenv.bench/1", "mode": mode, "command": command_line(),
-                 "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-                 "machine": machine_info(), "params": p, "load": load}
+    res: dict = {
+        "schema": "knotenv.bench/1",
+        "mode": mode,
+        "command": command_line(),
+        "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "machine": machine_info(),
+        "params": p,
+        "load": load,
+    }
 
     episodes, knots, profile = {}, {}, {}
     for fid in FIDELITIES:
@@ -113,8 +158,9 @@ def run(quick: bool = False, runs: int | None = None, log=print) -> dict:
 
     load["cost_growth"] = loadavg()
     log(f"cost growth ({p['sweep_fidelity']})")
-    res["cost_growth"] = bench_sweep.cost_growth(p["sweep_fidelity"], p["segments"], p["warps"], p["sweep_steps"],
-                                                 p["runs"], log=log)
+    res["cost_growth"] = bench_sweep.cost_growth(
+        p["sweep_fidelity"], p["segments"], p["warps"], p["sweep_steps"], p["runs"], log=log
+    )
     load["end"] = loadavg()
 
     std, fast = episodes["standard"]["figures"], episodes["fast"]["figures"]
@@ -140,8 +186,13 @@ def run(quick: bool = False, runs: int | None = None, log=print) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m knotenv.bench", description=__doc__.split("\n\n")[1])
     ap.add_argument("--quick", action="store_true", help="one short run of each figure (< ~60 s)")
-    ap.add_argument("--json", type=Path, default=None, metavar="OUT",
-                    help="where to write the JSON (default runs/bench/bench_<mode>.json)")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        metavar="OUT",
+        help="where to write the JSON (default runs/bench/bench_<mode>.json)",
+    )
     ap.add_argument("--runs", type=int, default=None, help="runs per figure (default: quick 1, full 5)")
     args = ap.parse_args(argv)
     if args.runs is not None and args.runs < 1:

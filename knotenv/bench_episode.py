@@ -192,6 +192,7 @@ def fidelity_run(env, policy) -> dict:
         "mj_step_in_episode_s": ep.mj_step_timer,
         "replay_max_qpos_deviation": ep.max_qpos_deviation,
         "physics_steps_per_s": ep.physics_steps / ep.physics_wall,
+        "physics_steps_per_cpu_s": ep.physics_steps / ep.physics_cpu,
         "env_steps_per_s": ep.env_steps / ep.env_wall,
         "env_overhead": ep.env_wall / ep.physics_wall - 1.0,
         "env_overhead_cpu": ep.env_cpu / ep.physics_cpu - 1.0,
@@ -210,8 +211,10 @@ def bench_fidelity(fidelity: str, runs: int, log=print) -> dict:
     try:
         for r in range(runs):
             res = fidelity_run(env, policy)
-            log(f"  {fidelity} run {r + 1}/{runs}: rtf {res['rtf']:.3f}, {res['physics_steps_per_s']:.0f} "
-                f"physics steps/s, overhead {res['env_overhead']:.3f}, success {res['success']}")
+            log(
+                f"  {fidelity} run {r + 1}/{runs}: rtf {res['rtf']:.3f}, {res['physics_steps_per_s']:.0f} "
+                f"physics steps/s, overhead {res['env_overhead']:.3f}, success {res['success']}"
+            )
             out.append(res)
     finally:
         env.close()

@@ -35,8 +35,9 @@ def _vec(kind: str, n: int, fidelity: str, start_method: str):
     return DummyVecEnv(fns) if kind == "dummy" else SubprocVecEnv(fns, start_method=start_method)
 
 
-def vec_throughput(kind: str, n: int, fidelity: str, steps: int, windows: int, warmup: int = 5,
-                   start_method: str = "forkserver") -> dict:
+def vec_throughput(
+    kind: str, n: int, fidelity: str, steps: int, windows: int, warmup: int = 5, start_method: str = "forkserver"
+) -> dict:
     """Env steps/s (all members together) in ``windows`` windows of ``steps`` vec steps each."""
     t0 = time.perf_counter()
     vec = _vec(kind, n, fidelity, start_method)
@@ -65,9 +66,14 @@ def vec_throughput(kind: str, n: int, fidelity: str, steps: int, windows: int, w
         local.close()
     finally:
         vec.close()
-    return {"vec": f"{'DummyVecEnv' if kind == 'dummy' else 'SubprocVecEnv'}({n})", "n_envs": n,
-            "steps_per_window": steps, "startup_s": startup, "episodes_ended": episodes,
-            "env_steps_per_s": summary(rates)}
+    return {
+        "vec": f"{'DummyVecEnv' if kind == 'dummy' else 'SubprocVecEnv'}({n})",
+        "n_envs": n,
+        "steps_per_window": steps,
+        "startup_s": startup,
+        "episodes_ended": episodes,
+        "env_steps_per_s": summary(rates),
+    }
 
 
 def parallel(fidelity: str, steps: int, windows: int, log=print) -> dict:
@@ -75,8 +81,10 @@ def parallel(fidelity: str, steps: int, windows: int, log=print) -> dict:
     for kind, n in LAYOUTS:
         r = vec_throughput(kind, n, fidelity, steps, windows)
         out["layouts"][f"{kind}_{n}"] = r
-        log(f"  {r['vec']} ({fidelity}): {r['env_steps_per_s']['median']:.1f} env steps/s total "
-            f"(startup {r['startup_s']:.1f} s)")
+        log(
+            f"  {r['vec']} ({fidelity}): {r['env_steps_per_s']['median']:.1f} env steps/s total "
+            f"(startup {r['startup_s']:.1f} s)"
+        )
     lay = out["layouts"]
     two = lay["subproc_2"]["env_steps_per_s"]["median"]
     out["ratio_2env_vs_1env"] = two / lay["dummy_1"]["env_steps_per_s"]["median"]
@@ -126,18 +134,26 @@ def child(fidelity: str, steps: int) -> dict:
 
 
 def memory(fidelity: str, steps: int, runs: int, log=print) -> dict:
-    code = ("import json, sys; from knotenv.bench_parallel import child; "
-            f"print(json.dumps(child({fidelity!r}, {int(steps)})))")
+    code = (
+        "import json, sys; from knotenv.bench_parallel import child; "
+        f"print(json.dumps(child({fidelity!r}, {int(steps)})))"
+    )
     res = []
     for _ in range(runs):
         p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
         if p.returncode != 0:
             raise RuntimeError(f"memory probe failed (rc {p.returncode}): {p.stderr[-2000:]}")
         res.append(json.loads(p.stdout.strip().splitlines()[-1]))
-    out = {"fidelity": fidelity, "steps": steps, "method": "psutil RSS growth in a fresh process",
-           "baseline_mb": summary([r["baseline_mb"] for r in res])}
+    out = {
+        "fidelity": fidelity,
+        "steps": steps,
+        "method": "psutil RSS growth in a fresh process",
+        "baseline_mb": summary([r["baseline_mb"] for r in res]),
+    }
     for k in ("first_env_created_mb", "first_env_peak_mb", "second_env_created_mb", "second_env_peak_mb"):
         out[k] = summary([r[k] for r in res])
-    log(f"  memory ({fidelity}): first env {out['first_env_peak_mb']['median']:.1f} MB, "
-        f"another env {out['second_env_peak_mb']['median']:.1f} MB")
+    log(
+        f"  memory ({fidelity}): first env {out['first_env_peak_mb']['median']:.1f} MB, "
+        f"another env {out['second_env_peak_mb']['median']:.1f} MB"
+    )
     return out

@@ -35,12 +35,15 @@ def mid_state(env, t_mid: float, t_home: float) -> tuple[dict, str]:
     if not done:
         sim.update_grasps()
         return sim.get_state(), f"scripted episode at {info['sim_time']:.3f} s (phase {policy.phase_name()})"
+
     env.reset(seed=0)
     sim = env.unwrapped.sim
     sim.set_ctrl(sim.ctrl_default)
     sim.step(max(1, int(round(t_home / sim.timestep))))
-    return sim.get_state(), (f"home ctrl held for {t_home:.2f} s (the scripted episode ended at "
-                             f"{info['sim_time']:.3f} s before {t_mid} s: {reason})")
+    return sim.get_state(), (
+        f"home ctrl held for {t_home:.2f} s (the scripted episode ended at "
+        f"{info['sim_time']:.3f} s before {t_mid} s: {reason})"
+    )
 
 
 class _Point:
@@ -82,6 +85,7 @@ class _Point:
         return {
             **out,
             "state": self.source,
+            "state_short": self.source.split(" (")[0].replace("scripted episode", "scripted").replace(" held for", ""),
             "timestep": sim.timestep,
             "steps": steps,
             "time_per_step_s": summary(self.per_step),
@@ -97,8 +101,9 @@ def _slope(points: list[dict], field: str = "time_per_step_s") -> float | None:
     return loglog_slope([p["count"] for p in ok], [p[field]["median"] for p in ok])
 
 
-def cost_growth(fidelity: str, segments, warps, steps: int, runs: int, t_mid: float = 0.6, t_home: float = 0.2,
-                log=print) -> dict:
+def cost_growth(
+    fidelity: str, segments, warps, steps: int, runs: int, t_mid: float = 0.6, t_home: float = 0.2, log=print
+) -> dict:
     """``segments``: yarn segment counts; ``warps``: warps in the window (2 targets + 2 × neighbours).
 
     All points are prepared first, then timed in interleaved rounds (one run of every point per
@@ -122,15 +127,26 @@ def cost_growth(fidelity: str, segments, warps, steps: int, runs: int, t_mid: fl
         if "skipped" in r:
             log(f"  {r['key']}={r['value']}: skipped ({r['skipped']})")
         else:
-            log(f"  {r['key']}={r['value']} (count {r['count']}): {r['physics_steps_per_s']['median']:.0f} steps/s "
-                f"from {r['state']}")
+            log(
+                f"  {r['key']}={r['value']} (count {r['count']}): {r['physics_steps_per_s']['median']:.0f} steps/s "
+                f"from {r['state']}"
+            )
     seg = [r for r in res if r["key"] == "yarn.segments"]
     war = [r for r in res if r["key"] == "warp.n_neighbours"]
     return {
         "fidelity": fidelity,
         "steps_per_run": steps,
-        "segments": {"key": "yarn.segments", "points": seg, "loglog_slope": _slope(seg),
-                     "loglog_slope_cpu": _slope(seg, "cpu_time_per_step_s")},
-        "warps": {"key": "warp.n_neighbours", "count": "warps in the window = 2 + 2 * n_neighbours", "points": war,
-                  "loglog_slope": _slope(war), "loglog_slope_cpu": _slope(war, "cpu_time_per_step_s")},
+        "segments": {
+            "key": "yarn.segments",
+            "points": seg,
+            "loglog_slope": _slope(seg),
+            "loglog_slope_cpu": _slope(seg, "cpu_time_per_step_s"),
+        },
+        "warps": {
+            "key": "warp.n_neighbours",
+            "count": "warps in the window = 2 + 2 * n_neighbours",
+            "points": war,
+            "loglog_slope": _slope(war),
+            "loglog_slope_cpu": _slope(war, "cpu_time_per_step_s"),
+        },
     }

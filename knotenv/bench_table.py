@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+
 from rich.console import Console
 from rich.table import Table
 
 ROWS = (  # (figure key in episodes[fid]["figures"], label, unit, format)
     ("physics_steps_per_s", "raw physics (mj_step)", "steps/s", "{:.0f}"),
+    ("physics_steps_per_cpu_s", "raw physics per CPU second", "steps/s", "{:.0f}"),
     ("env_steps_per_s", "env.step", "steps/s", "{:.1f}"),
     ("env_overhead", "env overhead (wall)", "×", "{:.3f}"),
     ("env_overhead_cpu", "env overhead (CPU time)", "×", "{:.3f}"),
@@ -17,37 +20,50 @@ ROWS = (  # (figure key in episodes[fid]["figures"], label, unit, format)
 
 
 def _cell(s: dict, fmt: str) -> str:
-    return f"{fmt.format(s['median'])} [{fmt.format(s['min'])}, {fmt.format(s['max'])}]"
+    """``median`` alone for one run, else ``median (min–max)``."""
+    if s["runs"] == 1:
+        return fmt.format(s["median"])
+    return f"{fmt.format(s['median'])} ({fmt.format(s['min'])}–{fmt.format(s['max'])})"
 
 
 def print_tables(res: dict, console: Console | None = None):
-    con = console or Console()
+    con = console or (Console() if sys.stdout.isatty() else Console(width=120))
     eps = res["episodes"]
-    t = Table(title=f"knotenv bench ({res['mode']}): scripted symmetric knot — median [min, max]")
+    t = Table(title=f"knotenv bench ({res['mode']}): scripted symmetric knot — median (min–max)")
     t.add_column("figure")
     t.add_column("unit")
     for fid in eps:
-        t.add_column(f"{fid} (dt {eps[fid]['timestep']:g} s × {eps[fid]['frame_skip']}, n={eps[fid]['episodes']})",
-                     justify="right")
+        t.add_column(
+            f"{fid} (dt {eps[fid]['timestep']:g} s × {eps[fid]['frame_skip']}, n={eps[fid]['episodes']})",
+            justify="right",
+        )
     for key, label, unit, fmt in ROWS:
         t.add_row(label, unit, *[_cell(eps[fid]["figures"][key], fmt) for fid in eps])
     t.add_row("knots verified", "", *[f"{eps[f]['successes']}/{eps[f]['episodes']}" for f in eps])
     prof = res["profile"]
-    t.add_row("mj_step: collision / constraint / rest", "share",
-              *[f"{prof[f]['collision_share']:.2f} / {prof[f]['constraint_share']:.2f} / {prof[f]['rest_share']:.2f}"
-                for f in eps])
+    t.add_row(
+        "mj_step: collision / constraint / rest",
+        "share",
+        *[
+            f"{prof[f]['collision_share']:.2f} / {prof[f]['constraint_share']:.2f} / {prof[f]['rest_share']:.2f}"
+            for f in eps
+        ],
+    )
     con.print(t)
 
-    p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median [min, max]")
+    p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median (min–max)")
     for c in ("fidelity", "DummyVecEnv(1)", "SubprocVecEnv(1)", "SubprocVecEnv(2)", "2 env / 1 env"):
         p.add_column(c, justify="right")
     for fid, blk in res["parallel"].items():
         lay = blk["layouts"]
-        p.add_row(fid, *[_cell(lay[k]["env_steps_per_s"], "{:.1f}") for k in ("dummy_1", "subproc_1", "subproc_2")],
-                  f"{blk['ratio_2env_vs_1env']:.2f}")
+        p.add_row(
+            fid,
+            *[_cell(lay[k]["env_steps_per_s"], "{:.1f}") for k in ("dummy_1", "subproc_1", "subproc_2")],
+            f"{blk['ratio_2env_vs_1env']:.2f}",
+        )
     con.print(p)
 
-    m = Table(title="memory per env (RSS growth, fresh process), MB — median [min, max]")
+    m = Table(title="memory per env (RSS growth, fresh process), MB — median (min–max)")
     for c in ("fidelity", "first env", "another env"):
         m.add_column(c, justify="right")
     for fid, blk in res["memory"].items():
@@ -55,21 +71,35 @@ def print_tables(res: dict, console: Console | None = None):
     con.print(m)
 
     cg = res["cost_growth"]
-    s = Table(title=f"cost growth ({cg['fidelity']}): bare mj_step from a mid-knot state")
-    for c in ("sweep", "count", "steps/s", "µs/step", "ncon", "state / skipped"):
-        s.add_column(c, justify="right" if c not in ("sweep", "state / skipped") else "left")
+    s = Table(title=f"cost growth ({cg['fidelity']}): bare mj_step from a mid-knot state, medians")
+    for c in ("sweep", "count", "steps/s", "µs/step", "ncon", "timed from / skipped"):
+        s.add_column(c, justify="right" if c not in ("sweep", "timed from / skipped") else "left")
     for name in ("segments", "warps"):
         blk = cg[name]
         for pt in blk["points"]:
             if "skipped" in pt:
-                s.add_row(f"{pt['key']}={pt['value']}", str(pt["count"]), "-", "-", "-", f"skipped: {pt['skipped']}")
+                s.add_row(
+                    f"{pt['key']}={pt['value']}",
+                    str(pt["count"]),
+                    "-",
+                    "-",
+                    "-",
+                    f"skipped: {pt['skipped'].split(':')[0]}",
+                )
             else:
-                s.add_row(f"{pt['key']}={pt['value']}", str(pt["count"]),
-                          f"{pt['physics_steps_per_s']['median']:.0f}", f"{pt['time_per_step_s']['median'] * 1e6:.0f}",
-                          str(pt["model"]["ncon"]), pt["state"])
+                s.add_row(
+                    f"{pt['key']}={pt['value']}",
+                    str(pt["count"]),
+                    f"{pt['physics_steps_per_s']['median']:.0f}",
+                    f"{pt['time_per_step_s']['median'] * 1e6:.0f}",
+                    str(pt["model"]["ncon"]),
+                    pt["state_short"],
+                )
         slope = blk["loglog_slope"]
         s.add_row(f"{name}: log-log slope", "", "", "-" if slope is None else f"{slope:.2f}", "", "")
     con.print(s)
     load = res["load"]
-    con.print(f"load average at start {load.get('start')}, at end {load.get('end')}; "
-              f"{res['machine']['cpu_model']}, {res['machine']['cpu_count']} cores; took {res['duration_s']:.0f} s")
+    con.print(
+        f"load average at start {load.get('start')}, at end {load.get('end')}; "
+        f"{res['machine']['cpu_model']}, {res['machine']['cpu_count']} cores; took {res['duration_s']:.0f} s"
+    )

@@ -58,9 +58,10 @@ def run_episode(env, policy, seed: int, on_reset: Callable | None = None, on_ste
     obs, info = env.reset(seed=seed)
     if on_reset is not None:
         on_reset(env, obs, info)
-    total, steps, first = 0.0, 0, True
+    total, steps, first, state = 0.0, 0, True, None
     while True:
-        action, _ = policy.predict(obs, episode_start=np.array([first]), deterministic=True)
+        # state and episode_start are threaded through so recurrent SB3 policies work too
+        action, state = policy.predict(obs, state=state, episode_start=np.array([first]), deterministic=True)
         first = False
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)

@@ -195,7 +195,10 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     if not isinstance(cfg.env, dict):
         raise ConfigError(f"env must be a mapping of KnotEnvConfig overrides, got {cfg.env!r}")
     for fid in {t.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity}:
-        make_config(dict(cfg.env), fidelity=fid)  # raises ConfigError naming the env field
+        try:
+            make_config(dict(cfg.env), fidelity=fid)
+        except ConfigError as e:
+            raise ConfigError(f"env overrides (keys under env.): {e}") from None
     return cfg
 
 

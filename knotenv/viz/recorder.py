@@ -7,7 +7,8 @@
 * ``"spawn"``: start a local Rerun viewer (needs a display) and stream into it;
 * ``"serve"``: serve the recording over gRPC from this process, so a viewer elsewhere
   (``rerun --connect <url>`` or the web viewer) can attach on a headless box. The URL is
-  printed; :meth:`close` then keeps serving until Ctrl-C (``block_on_close=False`` returns at once).
+  printed, and the web viewer bundled with the SDK is hosted on port 9090; :meth:`close`
+  then keeps serving until Ctrl-C (``block_on_close=False`` returns at once).
 
 One recorder is one Rerun recording. It may hold several episodes: each ``on_reset``
 starts the next one (timeline ``episode``), ``step`` keeps counting and ``sim_time``
@@ -22,6 +23,7 @@ import shutil
 import sys
 import time
 import uuid
+from urllib.parse import quote
 
 import mujoco
 import rerun as rr
@@ -31,6 +33,7 @@ from knotenv.viz.frames import capture_frame
 from knotenv.viz.rerun_logger import RerunLogger, default_blueprint
 
 TARGETS = "a path ending in .rrd, 'spawn' or 'serve'"
+WEB_PORT = 9090  # web viewer hosted by ``serve`` (the gRPC server uses Rerun's default 9876)
 
 
 def _check_target(target: str):
@@ -62,6 +65,10 @@ def open_stream(target: str, name: str, blueprint=None) -> tuple[rr.RecordingStr
             raise RuntimeError(f"could not spawn the Rerun viewer ({e}); use --rerun serve or --rerun out.rrd") from e
     elif target == "serve":
         url = stream.serve_grpc(default_blueprint=blueprint)
+        try:  # the SDK bundles the web viewer: host it too, so a browser needs nothing else
+            rr.serve_web_viewer(web_port=WEB_PORT, open_browser=False, connect_to=url)
+        except Exception as e:  # noqa: BLE001 - the gRPC server alone still works
+            print(f"rerun: could not host the web viewer on port {WEB_PORT} ({e})", file=sys.stderr)
     else:
         stream.save(target + ".tmp", default_blueprint=blueprint)
     return stream, url
@@ -89,9 +96,10 @@ class EpisodeRecorder:
         self.block_on_close = (target == "serve") if block_on_close is None else bool(block_on_close)
         self.stream, self.url = open_stream(target, name, default_blueprint(images=images_every is not None))
         if self.url:
-            print(f"rerun: serving at {self.url}\n  attach with:  rerun --connect {self.url}\n"
-                  f"  or open the web viewer: https://app.rerun.io/version/{rr.__version__}/?url={self.url}",
-                  flush=True)
+            web = f"http://localhost:{WEB_PORT}/?url={quote(self.url, safe=':/')}"
+            print(f"rerun: serving at {self.url}\n  native viewer: rerun --connect {self.url}\n"
+                  f"  web viewer:    {web}\n  (remote box: ssh -L {WEB_PORT}:localhost:{WEB_PORT} "
+                  f"-L 9876:localhost:9876 <host>, then open the web viewer URL locally)", flush=True)
         self.logger = RerunLogger(self.stream, force_scale=force_scale, flush_every=flush_every)
         self.carpet = CarpetTracker(self.stream, target_pattern)
         self.episode = -1
