@@ -26,8 +26,12 @@ RESUME_KEYS = ("train.total_timesteps", "train.progress_bar", "train.verbose", "
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python train.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("--config", action="append", metavar="YAML",
-                   help=f"training config; repeat to layer several (default {DEFAULT_CONFIG.relative_to(ROOT)})")
+    p.add_argument(
+        "--config",
+        action="append",
+        metavar="YAML",
+        help=f"training config; repeat to layer several (default {DEFAULT_CONFIG.relative_to(ROOT)})",
+    )
     p.add_argument("--total-timesteps", type=int, metavar="N", help="= train.total_timesteps")
     p.add_argument("--run-dir", metavar="DIR", help="run folder (default runs/<config>-<date>-<time>)")
     p.add_argument("--seed", type=int, metavar="S", help="= train.seed")

@@ -112,7 +112,7 @@ def _profile_block(runs: list[dict]) -> dict:
     }
 
 
-def run(quick: bool = False, runs: int | None = None, log=print) -> dict:
+def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str] | None = None) -> dict:
     """Run the benchmark and return the JSON-ready result dict."""
     import torch
 
@@ -122,13 +122,13 @@ def run(quick: bool = False, runs: int | None = None, log=print) -> dict:
     if runs is not None:
         if runs < 1:
             raise ValueError(f"runs={runs} must be >= 1")
-        p["runs"] = runs
+        p["runs"] = p["vec_windows"] = runs
     t0 = time.perf_counter()
     load: dict = {"start": loadavg()}
     res: dict = {
         "schema": "knotenv.bench/1",
         "mode": mode,
-        "command": command_line(),
+        "command": command_line(argv),
         "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "machine": machine_info(),
         "params": p,
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.runs is not None and args.runs < 1:
         ap.error(f"--runs={args.runs} must be >= 1")
-    res = run(quick=args.quick, runs=args.runs)
+    res = run(quick=args.quick, runs=args.runs, argv=argv)
     out = args.json or Path("runs/bench") / f"bench_{res['mode']}.json"
     print_tables(res)
     write_json_atomic(out, res)

@@ -52,6 +52,7 @@ class Episode:
     env_cpu: float  # thread CPU time of the env.step calls, the instrument's removed
     physics_timers: np.ndarray  # MuJoCo timers of those bare loops
     max_qpos_deviation: float  # shadow vs episode at each block start (0: exact replay)
+    load: dict  # mean solver iterations (max over islands), contacts, constraint rows, islands at block ends
 
     @property
     def wall(self) -> float:
@@ -74,6 +75,7 @@ class _Shadow:
         self.steps = 0
         self.timers = np.zeros(len(TIMERS))
         self.started = False
+        self.samples: list[tuple[int, int, int, int]] = []  # (solver iters, ncon, nefc, nisland) at block ends
         self.pending: int | None = None  # steps of the Simulator.step call in progress
 
     def block(self, n: int):
@@ -90,6 +92,8 @@ class _Shadow:
         self.wall += time.perf_counter() - t
         self.cpu += time.thread_time() - c
         self.timers += read_timers(d2) - tm
+        ni = int(d2.nisland)
+        self.samples.append((int(d2.solver_niter[: max(ni, 1)].max()), int(d2.ncon), int(d2.nefc), ni))
         self.started = True
         self.steps += n
         self.instrument += time.perf_counter() - t0
@@ -153,6 +157,9 @@ def run_episode(env, policy, seed: int = 0) -> Episode:
         env_cpu=env_cpu - sh.instrument_cpu,
         physics_timers=sh.timers,
         max_qpos_deviation=sh.dev,
+        load=dict(
+            zip(("solver_iterations", "ncon", "nefc", "nisland"), np.mean(sh.samples, axis=0).tolist(), strict=True)
+        ),
     )
 
 
@@ -200,6 +207,7 @@ def fidelity_run(env, policy) -> dict:
         "knots_per_core_hour": 3600.0 * ep.success / ep.wall,
         "python_share": max(0.0, ep.env_wall - ep.mj_step_timer) / ep.env_wall,
         "timers": ep.physics_timers,
+        "mean_at_block_ends": ep.load,
     }
 
 

@@ -86,8 +86,10 @@ def loadavg() -> list[float] | None:
         return None
 
 
-def command_line() -> str:
-    return " ".join([Path(sys.executable).name, "-m", "knotenv.bench", *sys.argv[1:]])
+def command_line(argv: list[str] | None = None) -> str:
+    """The command as typed; ``argv`` (without the program) when called in-process."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    return " ".join([sys.executable, "-m", "knotenv.bench", *args])
 
 
 def _clean(obj):

@@ -52,6 +52,7 @@ class ScriptedKnotPolicy:
     """Phase machine over SI actuator targets; subclasses give the phases."""
 
     knot = "symmetric"
+    track_knot_y = ("spreader_out", "push_down", "release", "retract")
 
     def __init__(self, env):
         self.env = _unwrap(env)
@@ -103,6 +104,9 @@ class ScriptedKnotPolicy:
         xl = np.interp(z, wl[:, 2], wl[:, 0])
         xr = np.interp(z, wr[:, 2], wr[:, 0])
         t["arm_x"] = 0.5 * (xl + xr)  # centre the weaver on the actual pair
+        if phase.name in self.track_knot_y:
+            # the tightened knot drags the warps forward: keep the comb over where the knot is
+            t["arm_y"] = 0.5 * (wl[:, 1].min() + wr[:, 1].min())
         if phase.name in ("pile_reach", "pile_grasp"):
             ends = f["yarn_keypoints"][[0, -1]]
             arm_y = targets.get("arm_y", 0.0)
@@ -127,7 +131,7 @@ class ScriptedKnotPolicy:
             ph = self.phases[m.phase]
             el = now - m.t_start
             ready = ph.wait_for is None or ev.get(ph.wait_for, False)
-            if el >= ph.duration and (ready or el >= ph.duration + ph.timeout):
+            if el >= ph.duration - 1e-4 and (ready or el >= ph.duration + ph.timeout - 1e-4):
                 m.start = dict(m.targets)
                 m.start.update(self._resolve(ph.targets, m.start))
                 m.targets = m.start

@@ -43,6 +43,7 @@ class HeddleConfig:
 
     pinion_radius: float = F(0.02, 0.002, 0.2, "pinion pitch radius, m")
     platform_mass: float = F(0.4, 0.01, 50.0, "mass of each heddle platform, kg")
+    pinion_inertia: float = F(2e-4, 1e-7, 1.0, "pinion + gearbox + motor inertia at the pinion, kg·m²")
     torque: float = F(5.0, 0.01, 1000.0, "pinion torque limit after the gearbox, N·m")
     speed: float = F(0.12, 0.001, 2.0, "platform speed limit, m/s")
     accel: float = F(3.0, 0.01, 100.0, "platform acceleration limit, m/s²")
@@ -83,6 +84,7 @@ class SleyConfig:
     swing_accel: float = F(150.0, 1.0, 5000.0, "swing acceleration limit, rad/s²")
     weft_radius: float = F(0.4e-3, 0.1e-3, 3e-3, "radius of the beaten weft (both picks of a row together), m")
     weft_friction: float = F(0.3, 0.0, 2.0, "friction of the weft on each warp it crosses while beaten down")
+    weft_mass: float = F(0.02, 1e-4, 1.0, "crutch: mass of the beaten weft line, kg (heavier than real for stiff contact)")
     tolerance: float = F(2e-4, 1e-6, 5e-3, "the weft counts as at the fell within this, m")
 
 
@@ -100,13 +102,12 @@ class PilePrepConfig:
     driver_speed: float = F(10.0, 0.1, 100.0, "Geneva driver speed limit, rev/s")
     driver_accel: float = F(400.0, 1.0, 1e5, "Geneva driver acceleration limit, rev/s²")
     driver_torque: float = F(2.0, 0.001, 100.0, "Geneva driver torque limit, N·m")
-    wheel_inertia: float = F(2e-5, 1e-8, 1e-2, "Geneva wheel + handler inertia, kg·m²")
+    wheel_inertia: float = F(1e-5, 1e-8, 1e-2, "Geneva wheel + pile handler inertia, kg·m²")
     angle_tolerance: float = F(0.01, 1e-5, 0.2, "the wheel counts as indexed within this of its station, rad")
-    knife_stroke: float = F(6e-3, 5e-4, 0.05, "knife travel to close over the tube mouth, m")
+    knife_stroke: float = F(6e-3, 5e-4, 0.05, "knife travel between its end stops (open, closed over the tube), m")
     knife_mass: float = F(0.02, 1e-3, 1.0, "knife mass, kg")
-    knife_speed: float = F(0.3, 0.005, 5.0, "knife speed limit, m/s")
-    knife_accel: float = F(30.0, 0.1, 1000.0, "knife acceleration limit, m/s²")
-    knife_force: float = F(20.0, 0.1, 500.0, "knife actuator force limit, N")
+    knife_force: float = F(20.0, 0.1, 500.0, "knife cylinder force (it drives the knife onto its end stop), N")
+    knife_speed: float = F(0.3, 0.005, 5.0, "knife speed with the full force and no load (sets the cylinder's damping), m/s")
     cut_force: float = F(3.0, 0.0, 200.0, "resistance of the pile while cut, N (acts as sliding friction)")
     tolerance: float = F(2e-4, 1e-6, 5e-3, "box and knife count as in place within this, m")
 
@@ -154,7 +155,7 @@ class LoomRewardConfig:
 
 @dataclass
 class LoomSimConfig:
-    timestep: float = F(1e-3, 1e-5, 5e-3, "mechanism model timestep, s")
+    timestep: float = F(5e-4, 1e-5, 5e-3, "mechanism model timestep, s")
     servo_hz: float = F(25.0, 1.0, 200.0, "bandwidth of every mechanism position servo, Hz (gains from the inertia)")
     coupling_hz: float = F(60.0, 1.0, 400.0, "bandwidth of the Geneva pin–slot coupling servo, Hz")
     settle_rate: float = F(20.0, 0.1, 1e4, "a joint has settled when |velocity| < tolerance × this (1/s)")
@@ -206,6 +207,11 @@ def validate_loom(cfg: LoomConfig) -> LoomConfig:
         raise ConfigError(
             f"loom.warps={lf.warps} leaves no room for one knot beside 2×loom.selvedge_warps={lf.selvedge_warps}; "
             f"allowed loom.selvedge_warps <= {(lf.warps - 2) // 2}"
+        )
+    if cfg.pile.cut_force >= cfg.pile.knife_force:
+        raise ConfigError(
+            f"pile.cut_force={cfg.pile.cut_force} must be below pile.knife_force={cfg.pile.knife_force} "
+            "(the knife could not cut)"
         )
     if cfg.pile.indexes_per_knot >= cfg.pile.handlings:
         raise ConfigError(

@@ -7,15 +7,21 @@ unless a unit is given):
 ==========================  ==========  ==========
 parameter                   level 1     level 2
 ==========================  ==========  ==========
-warp pitch                  ±4 %        ±12 %
-each warp's x offset        ±0.08 mm    ±0.25 mm
-warp tension                ±10 %       ±30 %
-yarn length                 ±4 %        ±10 %
-yarn bending stiffness EI   ×/÷ 1.3     ×/÷ 2
-yarn friction               ±10 %       ±25 %
-pile offset x, y, z         ±0.15 mm    ±0.5 mm
-pile yaw                    ±1.5°       ±5°
+warp pitch                  ±1 %        ±3 %
+each warp's x offset        ±0.02 mm    ±0.06 mm
+warp tension                ±3 %        ±10 %
+yarn length                 ±1 %        ±3 %
+yarn bending stiffness EI   ×/÷ 1.1     ×/÷ 1.3
+yarn and warp friction      ±5 %        ±10 %
+pile offset x, y, z         ±0.04 mm    ±0.12 mm
+pile yaw                    ±0.5°       ±1.5°
 ==========================  ==========  ==========
+
+The ranges are tuned so that the scripted symmetric knot succeeds about 80–90 %
+of the time at level 1 and 40–70 % at level 2 (measured figures in the README):
+the scripted knot is open-loop in its finger paths, and sub-millimetre changes in
+where the pile sits already decide whether the wraps catch and the knot seats.
+That is the headroom a learned (residual) policy has to close.
 """
 
 from __future__ import annotations
@@ -44,8 +50,8 @@ class Ranges:
 
 LEVELS = {
     0: Ranges(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
-    1: Ranges(0.04, 0.08e-3, 0.10, 0.04, 1.3, 0.10, 0.15e-3, 1.5),
-    2: Ranges(0.12, 0.25e-3, 0.30, 0.10, 2.0, 0.25, 0.5e-3, 5.0),
+    1: Ranges(0.01, 0.02e-3, 0.03, 0.01, 1.1, 0.05, 0.04e-3, 0.5),
+    2: Ranges(0.03, 0.06e-3, 0.10, 0.03, 1.3, 0.10, 0.12e-3, 1.5),
 }
 
 

@@ -55,12 +55,26 @@ class SuccessEvalCallback(EvalCallback):
     evaluations are read back so the learning curve covers the whole run.
     """
 
-    def __init__(self, eval_env, run_dir: str | Path, freq_steps: int, n_envs: int, n_eval_episodes: int,
-                 deterministic: bool = True, verbose: int = 1):
+    def __init__(
+        self,
+        eval_env,
+        run_dir: str | Path,
+        freq_steps: int,
+        n_envs: int,
+        n_eval_episodes: int,
+        deterministic: bool = True,
+        verbose: int = 1,
+    ):
         self.npz_path = Path(run_dir) / "eval" / "evaluations.npz"
-        super().__init__(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=per_call(freq_steps, n_envs),
-                         log_path=str(self.npz_path.parent), deterministic=deterministic, verbose=verbose,
-                         warn=False)
+        super().__init__(
+            eval_env,
+            n_eval_episodes=n_eval_episodes,
+            eval_freq=per_call(freq_steps, n_envs),
+            log_path=str(self.npz_path.parent),
+            deterministic=deterministic,
+            verbose=verbose,
+            warn=False,
+        )
         self.log_path = str(self.npz_path.parent / ".evaluations.tmp")  # np.savez appends .npz
         if self.npz_path.is_file():
             self._load_previous()

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from knotenv.config import F, ConfigError, apply_overrides, flatten, load_yaml, make_config, to_dict
+from knotenv.config import ConfigError, F, apply_overrides, flatten, load_yaml, make_config, to_dict
 
 ENV_IDS = ("knotenv/SymmetricKnot-v0", "knotenv/AsymmetricKnot-v0")
 FIDELITIES = ("standard", "fast")
@@ -33,8 +33,9 @@ class RunSection:
     """What to train, on which env, for how long."""
 
     algo: str = F("ppo", choices=("ppo", "sac"))
-    mode: str = F("residual", doc="residual: correct a scripted base; full: control everything",
-                  choices=("residual", "full"))
+    mode: str = F(
+        "residual", doc="residual: correct a scripted base; full: control everything", choices=("residual", "full")
+    )
     env_id: str = F("knotenv/SymmetricKnot-v0", choices=ENV_IDS)
     randomize: int = F(0, 0, 2, "randomization level of the training env")
     fidelity: str = F("fast", doc="simulation fidelity used for training", choices=FIDELITIES)
@@ -167,7 +168,7 @@ def _check(path: str, f: dataclasses.Field, value) -> None:
 
 def _check_net_arch(path: str, value) -> tuple[int, ...]:
     if not value or not all(float(v).is_integer() and 1 <= v <= 4096 for v in value):
-        raise ConfigError(f"{path}={list(value)!r} must be a non-empty list of layer sizes, each an integer in [1, 4096]")
+        raise ConfigError(f"{path}={list(value)!r} must be a non-empty list of layer sizes, integers in [1, 4096]")
     return tuple(int(v) for v in value)
 
 
@@ -252,8 +253,11 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
 
 def to_resolved_dict(cfg: TrainConfig) -> dict[str, Any]:
     """Every field: the training sections, the env overrides and the full env config per fidelity used."""
-    out = {sec.name: _plain(dataclasses.asdict(getattr(cfg, sec.name)))
-           for sec in dataclasses.fields(cfg) if sec.name != "env"}
+    out = {
+        sec.name: _plain(dataclasses.asdict(getattr(cfg, sec.name)))
+        for sec in dataclasses.fields(cfg)
+        if sec.name != "env"
+    }
     out["env"] = _nest(cfg.env)
     fids = dict.fromkeys([cfg.train.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity])
     out["env_resolved"] = {fid: to_dict(make_config(dict(cfg.env), fidelity=fid)) for fid in fids}

@@ -29,8 +29,9 @@ def _thunk(cfg: TrainConfig, fidelity: str, randomize: int):
     return lambda: make_env(cfg, fidelity, randomize)
 
 
-def make_vec_env(cfg: TrainConfig, n_envs: int, fidelity: str, randomize: int, seed: int,
-                 vec_env: str = "dummy") -> VecEnv:
+def make_vec_env(
+    cfg: TrainConfig, n_envs: int, fidelity: str, randomize: int, seed: int, vec_env: str = "dummy"
+) -> VecEnv:
     """``n_envs`` seeded sub-envs (seeds ``seed, seed+1, ...``) in one VecEnv."""
     fns = [_thunk(cfg, fidelity, randomize) for _ in range(n_envs)]
     venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
@@ -43,8 +44,9 @@ def normalize(venv: VecEnv, cfg: TrainConfig, gamma: float, training: bool = Tru
     n = cfg.normalize
     if not (n.obs or n.reward):
         return venv
-    return VecNormalize(venv, training=training, norm_obs=n.obs, norm_reward=n.reward and training,
-                        clip_obs=n.clip_obs, gamma=gamma)
+    return VecNormalize(
+        venv, training=training, norm_obs=n.obs, norm_reward=n.reward and training, clip_obs=n.clip_obs, gamma=gamma
+    )
 
 
 __all__ = ["make_env", "make_vec_env", "normalize"]

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import importlib.metadata as md
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -44,26 +45,58 @@ def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
 
         p = cfg.ppo
         arch = list(p.net_arch)
-        return PPO("MlpPolicy", venv, learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
-                   n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range,
-                   ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, use_sde=p.use_sde,
-                   policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init}, **common)
+        return PPO(
+            "MlpPolicy",
+            venv,
+            learning_rate=p.learning_rate,
+            n_steps=p.n_steps,
+            batch_size=p.batch_size,
+            n_epochs=p.n_epochs,
+            gamma=p.gamma,
+            gae_lambda=p.gae_lambda,
+            clip_range=p.clip_range,
+            ent_coef=p.ent_coef,
+            vf_coef=p.vf_coef,
+            max_grad_norm=p.max_grad_norm,
+            use_sde=p.use_sde,
+            policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init},
+            **common,
+        )
     from stable_baselines3 import SAC
 
     s = cfg.sac
     ent = f"auto_{s.ent_coef_init}" if s.ent_coef_auto else s.ent_coef_init
-    return SAC("MlpPolicy", venv, learning_rate=s.learning_rate, buffer_size=s.buffer_size,
-               learning_starts=s.learning_starts, batch_size=s.batch_size, tau=s.tau, gamma=s.gamma,
-               train_freq=s.train_freq, gradient_steps=s.gradient_steps, ent_coef=ent,
-               policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init}, **common)
+    return SAC(
+        "MlpPolicy",
+        venv,
+        learning_rate=s.learning_rate,
+        buffer_size=s.buffer_size,
+        learning_starts=s.learning_starts,
+        batch_size=s.batch_size,
+        tau=s.tau,
+        gamma=s.gamma,
+        train_freq=s.train_freq,
+        gradient_steps=s.gradient_steps,
+        ent_coef=ent,
+        policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init},
+        **common,
+    )
 
 
 def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
     """``policy_meta.json``: what ``policies.loading.load_policy`` needs to rebuild the policy."""
     t = cfg.train
     residual = {"base": cfg.residual.base, "scale": cfg.residual.scale} if t.mode == "residual" else None
-    return {"residual": residual, "algo": t.algo, "mode": t.mode, "env_id": t.env_id, "randomize": t.randomize,
-            "train_fidelity": t.fidelity, "normalize_obs": cfg.normalize.obs, "num_timesteps": int(model.num_timesteps)}
+    return {
+        "residual": residual,
+        "algo": t.algo,
+        "mode": t.mode,
+        "env_id": t.env_id,
+        "randomize": t.randomize,
+        "train_fidelity": t.fidelity,
+        "normalize_obs": cfg.normalize.obs,
+        "num_timesteps": int(model.num_timesteps),
+    }
 
 
 def _versions() -> dict[str, str | None]:
@@ -117,20 +150,34 @@ def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> d
 
     model = str(run / "model.zip")
     specs = [model] + ([fe.baseline] if fe.baseline != "none" else [])
-    common = {"env_id": cfg.train.env_id, "episodes": fe.episodes, "seed": fe.seed,
-              "randomize": cfg.final_randomize, "config": dict(cfg.env) or None}
+    common = {
+        "env_id": cfg.train.env_id,
+        "episodes": fe.episodes,
+        "seed": fe.seed,
+        "randomize": cfg.final_randomize,
+        "config": dict(cfg.env) or None,
+    }
     report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", rerun=rerun, **common)
     out = {"eval": report}
     if fe.transfer and cfg.train.fidelity != fe.fidelity:
         at_train = evaluate([model], fidelity=cfg.train.fidelity, json_out=run / "eval_train_fidelity.json", **common)
         s_train = at_train["policies"][model]["success_rate"]
         s_eval = report["policies"][model]["success_rate"]
-        gap = {"policy": model, "episodes": fe.episodes, "randomize": cfg.final_randomize,
-               f"success_{cfg.train.fidelity}": s_train, f"success_{fe.fidelity}": s_eval,
-               "gap": s_train - s_eval, "train_fidelity": cfg.train.fidelity, "eval_fidelity": fe.fidelity}
+        gap = {
+            "policy": model,
+            "episodes": fe.episodes,
+            "randomize": cfg.final_randomize,
+            f"success_{cfg.train.fidelity}": s_train,
+            f"success_{fe.fidelity}": s_eval,
+            "gap": s_train - s_eval,
+            "train_fidelity": cfg.train.fidelity,
+            "eval_fidelity": fe.fidelity,
+        }
         rd.write_json(run / "transfer.json", gap)
-        print(f"transfer gap ({cfg.train.fidelity} → {fe.fidelity}): success {100 * s_train:.0f} % → "
-              f"{100 * s_eval:.0f} % (gap {100 * gap['gap']:+.0f} points)")
+        print(
+            f"transfer gap ({cfg.train.fidelity} → {fe.fidelity}): success {100 * s_train:.0f} % → "
+            f"{100 * s_eval:.0f} % (gap {100 * gap['gap']:+.0f} points)"
+        )
         out["transfer"] = gap
     return out
 
@@ -144,9 +191,12 @@ def _make_envs(cfg: TrainConfig, seed: int):
     return venv, eval_env
 
 
-def run(cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None = None,
-        command: str = "") -> dict[str, Any]:
-    """Train (or continue) into ``run`` and evaluate. Returns the summary also written to ``run.json``."""
+def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: str = ""):
+    """Build (or reload) and learn; save model.zip, vecnormalize.pkl, policy_meta.json and a final checkpoint.
+
+    Returns ``(model, info)``; ``info`` holds the segment's throughput for ``run.json``.
+    On Ctrl-C a checkpoint is saved and ``KeyboardInterrupt`` re-raised.
+    """
     import torch
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
@@ -154,15 +204,16 @@ def run(cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None 
     t = cfg.train
     torch.set_num_threads(t.torch_threads)
     run = Path(run)
-    info: dict[str, Any] = {"command": command, "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-                            "versions": _versions(), "resumed": resume}
     ckpt = rd.latest_checkpoint(run) if resume else None
     if resume and ckpt is None:
         raise ConfigError(f"--resume {run}: no checkpoint in {run / rd.CHECKPOINTS}; nothing to resume")
     if not resume:
         run.mkdir(parents=True, exist_ok=True)
-        rd.write_yaml(run / "config.yaml", to_resolved_dict(cfg),
-                      header=f"# resolved training config (every field)\n# command: {command}\n")
+        rd.write_yaml(
+            run / "config.yaml",
+            to_resolved_dict(cfg),
+            header=f"# resolved training config (every field)\n# command: {command}\n",
+        )
     start_steps = ckpt[0] if ckpt else 0
     seed = t.seed + start_steps  # a resumed run does not replay the first segment's random stream
     set_random_seed(seed)
@@ -187,37 +238,78 @@ def run(cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None 
 
     callbacks = [AtomicCheckpointCallback(run, cfg.checkpoint.freq, t.n_envs, verbose=t.verbose)]
     if eval_env is not None:
-        callbacks.append(SuccessEvalCallback(eval_env, run, cfg.eval.freq, t.n_envs, cfg.eval.episodes,
-                                             deterministic=cfg.eval.deterministic, verbose=t.verbose))
+        callbacks.append(
+            SuccessEvalCallback(
+                eval_env,
+                run,
+                cfg.eval.freq,
+                t.n_envs,
+                cfg.eval.episodes,
+                deterministic=cfg.eval.deterministic,
+                verbose=t.verbose,
+            )
+        )
     meter = ThroughputCallback()
     callbacks.append(meter)
     remaining = t.total_timesteps - model.num_timesteps
     interrupted = False
-    if remaining > 0:
-        try:
-            model.learn(remaining, callback=callbacks, progress_bar=t.progress_bar, tb_log_name="run",
-                        reset_num_timesteps=not ckpt)
-        except KeyboardInterrupt:
-            interrupted = True
-    else:
-        print(f"{run} is already at {model.num_timesteps} >= train.total_timesteps={t.total_timesteps} steps")
-    save_checkpoint(model, run)
-    if interrupted:
+    try:
+        if remaining > 0:
+            try:
+                model.learn(
+                    remaining,
+                    callback=callbacks,
+                    progress_bar=t.progress_bar,
+                    tb_log_name="run",
+                    reset_num_timesteps=not ckpt,
+                )
+            except KeyboardInterrupt:
+                interrupted = True
+        else:
+            print(f"{run} is already at {model.num_timesteps} >= train.total_timesteps={t.total_timesteps} steps")
+        save_checkpoint(model, run)
+        if interrupted:
+            print(f"\ninterrupted at {model.num_timesteps} steps; continue with: python train.py --resume {run}")
+            raise KeyboardInterrupt
+        rd.save_model(model, run / "model.zip")
+        vn = model.get_vec_normalize_env()
+        if vn is not None:
+            rd.save_vecnormalize(vn, run / "vecnormalize.pkl")
+        rd.write_json(run / "policy_meta.json", policy_meta(cfg, model))
+    finally:
         venv.close()
-        print(f"\ninterrupted at {model.num_timesteps} steps; continue with: python train.py --resume {run}")
-        raise KeyboardInterrupt
-    rd.save_model(model, run / "model.zip")
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        rd.save_vecnormalize(vn, run / "vecnormalize.pkl")
-    rd.write_json(run / "policy_meta.json", policy_meta(cfg, model))
-    venv.close()
-    if eval_env is not None:
-        eval_env.close()
-    info.update({"num_timesteps": int(model.num_timesteps), "train_wall_s": meter.wall_s,
-                 "train_steps_per_s": meter.steps_per_s, "vec_env": t.vec_env, "n_envs": t.n_envs})
-    plot_learning_curve(run / "eval" / "evaluations.npz", run / "learning_curve.png",
-                        f"{t.algo.upper()} {t.mode} {t.env_id} randomize={t.randomize} ({run.name})")
+        if eval_env is not None:
+            eval_env.close()
+    segment = {
+        "started_at_steps": start_steps,
+        "num_timesteps": int(model.num_timesteps),
+        "wall_s": meter.wall_s,
+        "steps_per_s": meter.steps_per_s,
+        "vec_env": t.vec_env,
+        "n_envs": t.n_envs,
+    }
+    return model, segment
+
+
+def run(
+    cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None = None, command: str = ""
+) -> dict[str, Any]:
+    """Train (or continue) into ``run``, plot, evaluate. Returns the summary also written to ``run.json``."""
+    run = Path(run)
+    prev = run / "run.json"
+    info: dict[str, Any] = json.loads(prev.read_text()) if resume and prev.is_file() else {}
+    info.update({"command": command, "versions": _versions()})
+    info.setdefault("segments", [])
+    started = time.strftime("%Y-%m-%d %H:%M:%S")
+    model, segment = train_model(cfg, run, resume=resume, command=command)
+    info["segments"].append({"started": started, "command": command, **segment})
+    info["num_timesteps"] = int(model.num_timesteps)
+    t = cfg.train
+    plot_learning_curve(
+        run / "eval" / "evaluations.npz",
+        run / "learning_curve.png",
+        f"{t.algo.upper()} {t.mode} {t.env_id} randomize={t.randomize} ({run.name})",
+    )
     t0 = time.perf_counter()
     result = final_evaluation(cfg, run, rerun=rerun)
     info["final_eval_wall_s"] = time.perf_counter() - t0
@@ -230,4 +322,4 @@ def run(cfg: TrainConfig, run: Path, *, resume: bool = False, rerun: str | None 
     return info
 
 
-__all__ = ["build_model", "final_evaluation", "plot_learning_curve", "policy_meta", "run"]
+__all__ = ["build_model", "final_evaluation", "plot_learning_curve", "policy_meta", "run", "train_model"]

@@ -9,10 +9,11 @@
 See ``docs/rerun.md`` for the entity paths and timelines.
 """
 
+from knotenv.viz.blueprint import default_blueprint
 from knotenv.viz.carpet import carpet_image, log_carpet
 from knotenv.viz.frames import KNOT_CLASS_CODE, capture_frame, mechanism_geometry
 from knotenv.viz.recorder import EpisodeRecorder, open_stream
-from knotenv.viz.rerun_logger import RerunLogger, default_blueprint, tension_color
+from knotenv.viz.rerun_logger import RerunLogger, tension_color
 from knotenv.viz.wrapper import RerunRecord
 
 __all__ = [

@@ -29,7 +29,7 @@ def parse_color(c) -> np.ndarray | None:
         if len(h) != 6:
             return None
         try:
-            return np.array([int(h[i:i + 2], 16) for i in (0, 2, 4)], dtype=np.uint8)
+            return np.array([int(h[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.uint8)
         except ValueError:
             return None
     a = np.asarray(c, dtype=float).ravel()[:3]
@@ -68,7 +68,7 @@ def carpet_image(grid, target_pattern=None, cell: int = CELL) -> np.ndarray:
             cell_d = row[c] if c < len(row) else None
             y0 = (rows - 1 - r) * cell
             x0 = c * cell
-            tile = img[y0 + 1:y0 + cell, x0 + 1:x0 + cell]
+            tile = img[y0 + 1 : y0 + cell, x0 + 1 : x0 + cell]
             target = _pattern_color(target_pattern, r, c)
             if not isinstance(cell_d, dict):
                 tile[:] = EMPTY_RGB if target is None else (0.35 * target + 0.65 * EMPTY_RGB).astype(np.uint8)
@@ -98,8 +98,13 @@ def log_carpet(stream: rr.RecordingStream, grid, target_pattern=None, path: str 
 
 
 def _signature(grid) -> tuple:
-    return tuple(tuple(None if not isinstance(c, dict) else (c.get("class"), c.get("holds"), str(c.get("color")))
-                       for c in (row or ())) for row in grid)
+    return tuple(
+        tuple(
+            None if not isinstance(c, dict) else (c.get("class"), c.get("holds"), str(c.get("color")))
+            for c in (row or ())
+        )
+        for row in grid
+    )
 
 
 class CarpetTracker:

@@ -43,10 +43,15 @@ class GeomShape:
     quat: np.ndarray  # (4,) xyzw, body frame
     size: np.ndarray  # box: half sizes (3,); capsule: (radius, half length); sphere: (radius,)
     rgba: np.ndarray  # (4,) floats 0..1
+    hidden: bool = False  # in MuJoCo's hidden group 3 (drawn translucent)
 
 
-_KIND = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
-         int(mujoco.mjtGeom.mjGEOM_CYLINDER): "capsule", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere"}
+_KIND = {
+    int(mujoco.mjtGeom.mjGEOM_BOX): "box",
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "capsule",
+    int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+}
 
 
 def _unwrapped(env):
@@ -59,7 +64,7 @@ def mechanism_bodies(model: mujoco.MjModel) -> dict[str, int]:
     for b in range(model.nbody):
         name = model.body(b).name
         if name.startswith(MECH_PREFIX):
-            out[name[len(MECH_PREFIX):]] = b
+            out[name[len(MECH_PREFIX) :]] = b
     return out
 
 
@@ -81,8 +86,17 @@ def mechanism_geometry(model: mujoco.MjModel) -> dict[str, list[GeomShape]]:
             continue
         size = model.geom_size[g]
         size = {"box": size[:3], "capsule": size[:2], "sphere": size[:1]}[kind].copy()
-        out[body].append(GeomShape(kind, model.geom(g).name, model.geom_pos[g].copy(),
-                                   wxyz_to_xyzw(model.geom_quat[g]), size, model.geom_rgba[g].copy()))
+        out[body].append(
+            GeomShape(
+                kind,
+                model.geom(g).name,
+                model.geom_pos[g].copy(),
+                wxyz_to_xyzw(model.geom_quat[g]),
+                size,
+                model.geom_rgba[g].copy(),
+                bool(model.geom_group[g] == 3),
+            )
+        )
     return out
 
 
@@ -91,8 +105,13 @@ def _geom_id(model, name: str) -> int:
 
 
 def _prefix_mask(model, prefix: str) -> np.ndarray:
-    return np.array([model.geom(g).name.startswith(prefix) or model.body(model.geom_bodyid[g]).name.startswith(prefix)
-                     for g in range(model.ngeom)], dtype=bool)
+    return np.array(
+        [
+            model.geom(g).name.startswith(prefix) or model.body(model.geom_bodyid[g]).name.startswith(prefix)
+            for g in range(model.ngeom)
+        ],
+        dtype=bool,
+    )
 
 
 class _ModelCache:
@@ -176,12 +195,16 @@ def capture_frame(env, info: dict | None = None, policy=None) -> dict:
         "break_tension": float(cfg.warp.break_tension),
         "target_warps": tuple(int(k) for k in sim.target_warps),
         "fell": {"center": d.geom_xpos[c.fell].copy(), "half_size": m.geom_size[c.fell].copy(), "quat": fell_q},
-        "weft": {"start": d.geom_xpos[c.weft] - weft_ax, "end": d.geom_xpos[c.weft] + weft_ax,
-                 "radius": float(m.geom_size[c.weft, 0]), "quat": mat_to_xyzw(d.geom_xmat[c.weft])},
+        "weft": {
+            "start": d.geom_xpos[c.weft] - weft_ax,
+            "end": d.geom_xpos[c.weft] + weft_ax,
+            "radius": float(m.geom_size[c.weft, 0]),
+            "quat": mat_to_xyzw(d.geom_xmat[c.weft]),
+        },
         "mech": {name: (d.xpos[b].copy(), wxyz_to_xyzw(d.xquat[b])) for name, b in c.bodies.items()},
         "contacts": {"pos": pos, "force": force},
         "ctrl": dict(zip(names, ctrl.tolist(), strict=True)),
-        "knot_site": np.asarray(u.knot_site, dtype=float).copy(),
+        "knot_site": None if getattr(u, "knot_site", None) is None else np.asarray(u.knot_site, dtype=float).copy(),
         "knot_class": None,
         "phase": None,
     }

@@ -28,9 +28,10 @@ from urllib.parse import quote
 import mujoco
 import rerun as rr
 
+from knotenv.viz.blueprint import default_blueprint
 from knotenv.viz.carpet import CarpetTracker
 from knotenv.viz.frames import capture_frame
-from knotenv.viz.rerun_logger import RerunLogger, default_blueprint
+from knotenv.viz.rerun_logger import RerunLogger
 
 TARGETS = "a path ending in .rrd, 'spawn' or 'serve'"
 WEB_PORT = 9090  # web viewer hosted by ``serve`` (the gRPC server uses Rerun's default 9876)
@@ -55,8 +56,10 @@ def open_stream(target: str, name: str, blueprint=None) -> tuple[rr.RecordingStr
     url = None
     if target == "spawn":
         if not has_display():
-            raise RuntimeError("--rerun spawn needs a display (DISPLAY/WAYLAND_DISPLAY is not set); on a headless "
-                               "machine use --rerun serve (then attach a viewer) or --rerun out.rrd")
+            raise RuntimeError(
+                "--rerun spawn needs a display (DISPLAY/WAYLAND_DISPLAY is not set); on a headless "
+                "machine use --rerun serve (then attach a viewer) or --rerun out.rrd"
+            )
         if shutil.which("rerun") is None and not os.path.exists(os.path.join(os.path.dirname(sys.executable), "rerun")):
             raise RuntimeError("--rerun spawn needs the `rerun` viewer executable (pip install rerun-sdk)")
         try:
@@ -83,9 +86,18 @@ class EpisodeRecorder:
     ``target_pattern`` is passed to :func:`~knotenv.viz.carpet.log_carpet` for loom-cycle envs.
     """
 
-    def __init__(self, target: str, name: str, images_every: int | None = None, *, target_pattern=None,
-                 force_scale: float = 0.02, flush_every: int = 20, block_on_close: bool | None = None,
-                 image_size: tuple[int, int] = (360, 480)):
+    def __init__(
+        self,
+        target: str,
+        name: str,
+        images_every: int | None = None,
+        *,
+        target_pattern=None,
+        force_scale: float = 0.005,
+        flush_every: int = 20,
+        block_on_close: bool | None = None,
+        image_size: tuple[int, int] = (360, 480),
+    ):
         _check_target(target)
         if images_every is not None and (not isinstance(images_every, int) or images_every < 1):
             raise ValueError(f"images_every={images_every!r} must be None or an integer >= 1")
@@ -97,9 +109,12 @@ class EpisodeRecorder:
         self.stream, self.url = open_stream(target, name, default_blueprint(images=images_every is not None))
         if self.url:
             web = f"http://localhost:{WEB_PORT}/?url={quote(self.url, safe=':/')}"
-            print(f"rerun: serving at {self.url}\n  native viewer: rerun --connect {self.url}\n"
-                  f"  web viewer:    {web}\n  (remote box: ssh -L {WEB_PORT}:localhost:{WEB_PORT} "
-                  f"-L 9876:localhost:9876 <host>, then open the web viewer URL locally)", flush=True)
+            print(
+                f"rerun: serving at {self.url}\n  native viewer: rerun --connect {self.url}\n"
+                f"  web viewer:    {web}\n  (remote box: ssh -L {WEB_PORT}:localhost:{WEB_PORT} "
+                f"-L 9876:localhost:9876 <host>, then open the web viewer URL locally)",
+                flush=True,
+            )
         self.logger = RerunLogger(self.stream, force_scale=force_scale, flush_every=flush_every)
         self.carpet = CarpetTracker(self.stream, target_pattern)
         self.episode = -1
@@ -201,5 +216,7 @@ class EpisodeRecorder:
 def _outcome(info: dict) -> str:
     kt = info.get("knot_time")
     kt = "-" if kt is None else f"{kt:.3f} s"
-    return (f"episode end: class={info.get('knot_class')} holds={info.get('knot_holds')} knot_time={kt} "
-            f"success={info.get('is_success')} failure={info.get('failure_reason')}")
+    return (
+        f"episode end: class={info.get('knot_class')} holds={info.get('knot_holds')} knot_time={kt} "
+        f"success={info.get('is_success')} failure={info.get('failure_reason')}"
+    )

@@ -24,7 +24,6 @@ from collections import defaultdict
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from knotenv.viz.frames import GeomShape, mechanism_geometry
 
@@ -44,8 +43,11 @@ def tension_color(tension: np.ndarray, nominal: float, break_tension: float) -> 
     return np.round(rgb).astype(np.uint8)
 
 
-def _rgba8(rgba: np.ndarray) -> np.ndarray:
-    return np.round(np.clip(rgba, 0.0, 1.0) * 255).astype(np.uint8)
+def _rgba8(rgba: np.ndarray, hidden: bool = False) -> np.ndarray:
+    a = np.array(rgba, dtype=float)
+    if hidden:
+        a[3] *= 0.35
+    return np.round(np.clip(a, 0.0, 1.0) * 255).astype(np.uint8)
 
 
 def _quat_rotate_z(q_xyzw: np.ndarray) -> np.ndarray:
@@ -61,44 +63,37 @@ def _shape_archetypes(shapes: list[GeomShape]) -> list:
     caps = [s for s in shapes if s.kind == "capsule"]
     sph = [s for s in shapes if s.kind == "sphere"]
     if boxes:
-        out.append(rr.Boxes3D(half_sizes=[s.size for s in boxes], centers=[s.pos for s in boxes],
-                              quaternions=[s.quat for s in boxes], colors=[_rgba8(s.rgba) for s in boxes],
-                              fill_mode=SOLID))
+        out.append(
+            rr.Boxes3D(
+                half_sizes=[s.size for s in boxes],
+                centers=[s.pos for s in boxes],
+                quaternions=[s.quat for s in boxes],
+                colors=[_rgba8(s.rgba, s.hidden) for s in boxes],
+                fill_mode=SOLID,
+            )
+        )
     if caps:
         # Rerun's capsule starts at its translation and runs along local +z for ``length``.
-        out.append(rr.Capsules3D(lengths=[2 * s.size[1] for s in caps], radii=[s.size[0] for s in caps],
-                                 translations=[s.pos - _quat_rotate_z(s.quat) * s.size[1] for s in caps],
-                                 quaternions=[s.quat for s in caps], colors=[_rgba8(s.rgba) for s in caps],
-                                 fill_mode=SOLID))
+        out.append(
+            rr.Capsules3D(
+                lengths=[2 * s.size[1] for s in caps],
+                radii=[s.size[0] for s in caps],
+                translations=[s.pos - _quat_rotate_z(s.quat) * s.size[1] for s in caps],
+                quaternions=[s.quat for s in caps],
+                colors=[_rgba8(s.rgba, s.hidden) for s in caps],
+                fill_mode=SOLID,
+            )
+        )
     if sph:
-        out.append(rr.Ellipsoids3D(half_sizes=[[s.size[0]] * 3 for s in sph], centers=[s.pos for s in sph],
-                                   colors=[_rgba8(s.rgba) for s in sph], fill_mode=SOLID))
+        out.append(
+            rr.Ellipsoids3D(
+                half_sizes=[[s.size[0]] * 3 for s in sph],
+                centers=[s.pos for s in sph],
+                colors=[_rgba8(s.rgba, s.hidden) for s in sph],
+                fill_mode=SOLID,
+            )
+        )
     return out
-
-
-def default_blueprint(images: bool = False, carpet: bool = False) -> rrb.Blueprint:
-    """3D view (with the phase log below it) beside the time-series plots."""
-    left = [rrb.Spatial3DView(origin="world", name="loom window",
-                              eye_controls=rrb.EyeControls3D(position=[0.03, -0.06, 0.03],
-                                                             look_target=[0.0, 0.0, 0.006], eye_up=[0, 0, 1])),
-            rrb.TextLogView(origin="/", contents=["phase", "events"], name="phase / events")]
-    shares = [4, 1]
-    if images:
-        left.insert(1, rrb.Spatial2DView(origin="camera", name="closeup camera"))
-        shares = [3, 2, 1]
-    plots = [rrb.TimeSeriesView(origin="plots/wraps", name="wraps (turns)"),
-             rrb.TimeSeriesView(origin="plots/knot_class", name="knot class (0 none, 1 asym, 2 sym)"),
-             rrb.TimeSeriesView(origin="plots/reward", name="reward terms"),
-             rrb.Tabs(rrb.TimeSeriesView(origin="plots/tension", name="warp tension (N)"),
-                      rrb.TimeSeriesView(origin="plots/ctrl", name="actuator commands"),
-                      rrb.TimeSeriesView(origin="plots/knot_height", name="knot height (m)"))]
-    if carpet:
-        plots.insert(0, rrb.Spatial2DView(origin="carpet", name="carpet"))
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*left, row_shares=shares), rrb.Vertical(*plots), column_shares=[3, 2]),
-        rrb.TimePanel(timeline="sim_time", playback_speed=0.25),
-        collapse_panels=True,
-    )
 
 
 class _Column:
@@ -129,7 +124,7 @@ class RerunLogger:
     therefore lags by at most that many steps; :meth:`flush` sends at once).
     """
 
-    def __init__(self, stream: rr.RecordingStream, force_scale: float = 0.02, flush_every: int = 20):
+    def __init__(self, stream: rr.RecordingStream, force_scale: float = 0.005, flush_every: int = 20):
         if not isinstance(stream, rr.RecordingStream):
             raise TypeError(f"stream must be an rr.RecordingStream, got {type(stream).__name__}")
         if not force_scale > 0:
@@ -163,20 +158,41 @@ class RerunLogger:
         model = env_or_model.unwrapped.sim.model if hasattr(env_or_model, "unwrapped") else env_or_model
         s = self.stream
         f, w = frame["fell"], frame["weft"]
-        s.log("world/fell", rr.Boxes3D(half_sizes=[f["half_size"]], centers=[f["center"]], quaternions=[f["quat"]],
-                                       colors=[(115, 90, 64)], fill_mode=SOLID), static=True)
+        s.log(
+            "world/fell",
+            rr.Boxes3D(
+                half_sizes=[f["half_size"]],
+                centers=[f["center"]],
+                quaternions=[f["quat"]],
+                colors=[(115, 90, 64)],
+                fill_mode=SOLID,
+            ),
+            static=True,
+        )
         length = float(np.linalg.norm(w["end"] - w["start"]))
-        s.log("world/weft", rr.Capsules3D(lengths=[length], radii=[w["radius"]], translations=[w["start"]],
-                                          quaternions=[w["quat"]], colors=[(217, 204, 178)], fill_mode=SOLID),
-              static=True)
+        s.log(
+            "world/weft",
+            rr.Capsules3D(
+                lengths=[length],
+                radii=[w["radius"]],
+                translations=[w["start"]],
+                quaternions=[w["quat"]],
+                colors=[(217, 204, 178)],
+                fill_mode=SOLID,
+            ),
+            static=True,
+        )
         for body, shapes in mechanism_geometry(model).items():
             arch = _shape_archetypes(shapes)
             if arch:
                 s.log(f"world/mech/{body}", *arch, static=True)
         r = frame["yarn_radius"]
         s.log("world/yarn", rr.LineStrips3D.from_fields(radii=[r], colors=[YARN_RGB]), static=True)
-        s.log("world/yarn/tails", rr.Points3D.from_fields(radii=[1.3 * r], colors=TAIL_RGB,
-                                                          labels=["end 0", "end 1"]), static=True)
+        s.log(
+            "world/yarn/tails",
+            rr.Points3D.from_fields(radii=[1.3 * r], colors=TAIL_RGB, labels=["end 0", "end 1"]),
+            static=True,
+        )
         for k in range(len(frame["warps"])):
             s.log(f"world/warps/w{k}", rr.LineStrips3D.from_fields(radii=[frame["warp_radius"]]), static=True)
         s.log("world/contacts", rr.Arrows3D.from_fields(radii=[0.1e-3], colors=[(255, 0, 200)]), static=True)
@@ -194,16 +210,20 @@ class RerunLogger:
         for k, pts in enumerate(frame["warps"]):
             self._push(f"world/warps/w{k}", rr.LineStrips3D, row, 1, strips=[pts], colors=[colors[k]])
         c = frame["contacts"]
-        self._push("world/contacts", rr.Arrows3D, row, len(c["pos"]), origins=c["pos"],
-                   vectors=c["force"] * self.force_scale)
+        self._push(
+            "world/contacts", rr.Arrows3D, row, len(c["pos"]), origins=c["pos"], vectors=c["force"] * self.force_scale
+        )
         for body, (pos, quat) in frame["mech"].items():
             self._push(f"world/mech/{body}", rr.Transform3D, row, 1, translation=[pos], quaternion=[quat])
         for path, v in frame["scalars"].items():
             self._push(f"plots/{path}", rr.Scalars, row, 1, scalars=[v])
         cls = frame.get("knot_class")
         if cls is not None and cls != self._knot_class:
-            s.log("world/knot_site", rr.Points3D([frame["knot_site"]], radii=0.25e-3, colors=(255, 255, 255),
-                                                 labels=[f"knot: {cls}"]))
+            if frame.get("knot_site") is not None:
+                s.log(
+                    "world/knot_site",
+                    rr.Points3D([frame["knot_site"]], radii=0.25e-3, colors=(255, 255, 255), labels=[f"knot: {cls}"]),
+                )
             if self._knot_class is not None:
                 s.log("events", rr.TextLog(f"knot class: {self._knot_class} → {cls}", level="INFO"))
             self._knot_class = cls
@@ -246,8 +266,11 @@ class RerunLogger:
             if path.startswith("plots/"):
                 self._style(path)
             r = np.asarray(col.rows)
-            idx = [rr.TimeColumn("step", sequence=t["step"][r]), rr.TimeColumn("sim_time", duration=t["sim_time"][r]),
-                   rr.TimeColumn("episode", sequence=t["episode"][r])]
+            idx = [
+                rr.TimeColumn("step", sequence=t["step"][r]),
+                rr.TimeColumn("sim_time", duration=t["sim_time"][r]),
+                rr.TimeColumn("episode", sequence=t["episode"][r]),
+            ]
             s.send_columns(path, indexes=idx, columns=col.columns())
         self._cols.clear()
         for v in self._times.values():

@@ -15,8 +15,15 @@ class RerunRecord(gym.Wrapper):
     its ``phase_name()`` to the log. The recording is finished by ``close()``.
     """
 
-    def __init__(self, env: gym.Env, target: str, name: str = "episode", images_every: int | None = None,
-                 policy=None, **recorder_kwargs):
+    def __init__(
+        self,
+        env: gym.Env,
+        target: str,
+        name: str = "episode",
+        images_every: int | None = None,
+        policy=None,
+        **recorder_kwargs,
+    ):
         super().__init__(env)
         self.policy = policy
         self.recorder = EpisodeRecorder(target, name, images_every=images_every, **recorder_kwargs)

@@ -1,0 +1,42 @@
+# The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores
+# (training ~18 min at ~100 env steps/s + periodic evals + the final evaluation at standard fidelity).
+#   python train.py --config configs/default.yaml
+# Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
+# config.yaml lists them all.
+train:
+  algo: ppo
+  mode: residual
+  env_id: knotenv/SymmetricKnot-v0
+  randomize: 1
+  fidelity: fast
+  total_timesteps: 100000
+  n_envs: 2
+  vec_env: dummy        # measured faster than subproc on 2 shared cores (docs/training.md)
+  seed: 0
+residual:
+  base: scripted-symmetric
+  scale: 0.2
+normalize:
+  obs: true
+  reward: true
+ppo:
+  learning_rate: 3.0e-4
+  n_steps: 1024         # per sub-env: 2048 steps (~6 episodes) per update
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  clip_range: 0.2
+  log_std_init: -1.6    # std 0.2 -> 0.04 action units of exploration through scale 0.2
+  net_arch: [128, 128]
+eval:
+  freq: 10000
+  episodes: 5
+  fidelity: fast
+checkpoint:
+  freq: 20000
+final_eval:
+  episodes: 10
+  fidelity: standard
+  transfer: true
+  baseline: scripted-symmetric

@@ -1,0 +1,17 @@
+# Env fidelity override: the "fast" physics (knotenv.config.FAST_OVERRIDES) written out as env overrides.
+# Layer it over any training config to run *everything* (training, periodic and final evaluation) at fast
+# fidelity, e.g. for a quick look without the slow standard-fidelity evaluation:
+#   python train.py --config configs/default.yaml --config configs/fast.yaml
+# It is also a plain env config: gym.make(..., config="configs/fast.yaml") or
+#   python -m knotenv.evaluate --config configs/fast.yaml ...
+# (tests/test_train.py checks it stays equal to fidelity="fast").
+env:
+  yarn:
+    segments: 16
+    self_collision: false
+  warp:
+    target_segments: 3
+    neighbour_segments: 1
+  sim:
+    timestep: 4.0e-4
+    frame_skip: 25

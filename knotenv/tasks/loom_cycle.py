@@ -1,0 +1,316 @@
+"""The full loom cycle, ``knotenv/LoomCycle-v0``: a carpet patch knot by knot, in the thesis work order.
+
+It *wraps* one knot env (``gymnasium.make(knot_env_id, ...)``) and drives a
+separate MuJoCo model of the loom mechanisms (:mod:`knotenv.loom.mechanisms`).
+Per row (thesis §5.2, §6.3 Fig. 6.26): heddle opens the shed → weft carrier
+crosses → counter-shed → second weft pass → sley beat-up → shed closed; then for
+each knot ``k``: the PPP arm carries the weaver to warp pair (2k, 2k+1), the pile
+preparation selects the colour ``pattern[r][k]`` (tube box, Geneva index, knife,
+Geneva index), and the knot is tied **by the inner knot env, driven by whatever
+policy acts on this env**; the pile is cut every ``cutter.every_rows`` rows (§1.2).
+
+Each ``step(action)`` forwards the action to the inner knot env. When the inner
+episode ends, the knot's outcome goes into the carpet grid, the mechanism phases
+up to the next knot run by themselves (their durations are simulated, they need
+no actions), the inner env is reset (seed drawn from this env's RNG) and the
+**next knot's first observation** is returned (the finished knot's last info is in
+``info["knot_final_info"]``). The episode terminates after the last knot of the
+last row; a mechanism that cannot reach its goal truncates it
+(``info["loom"]["fault"]``).
+
+Observation (``obs_mode="full"``, default): the knot env's observation (88 values
+with its ``obs_layout``) followed by the loom context (``context_layout``): row,
+column, target colour index, then the carpet so far, rows × knots flattened
+row-major, per cell 0 = not yet, 1 = verified and holding and in the right
+colour, −1 = failed. ``obs_mode="knot"`` returns only the knot observation (for
+models trained on the knot env); the context is then in ``info["loom"]["context"]``.
+Action: the knot env's. Knot policies drive this env unchanged: ``decode_obs``,
+``sim``, ``cfg``, ``knot_site``, ``obs_layout`` ... delegate to the inner knot env.
+
+Reward: ``knot`` (the knot env's reward × ``reward.w_knot``, every step; its terms
+are in ``info["knot_reward_terms"]``), ``pattern`` (``+w_pattern`` when a knot
+completes verified, holding, in the target colour) and ``miss`` (``−w_miss`` when
+it completes otherwise); ``info["reward_terms"]`` sums to the reward.
+
+Loom time counts every mechanism phase and every knot's tying time. The knot
+env's pull test is a check of the simulation, not a loom motion: it is left out of
+loom time unless ``sim.count_pull_test`` is set, and reported separately.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from knotenv.loom.config import LoomConfig, make_loom_config
+from knotenv.loom.mechanisms import LoomMechanisms, MechanismFault
+from knotenv.loom.patterns import Pattern, cell_ok, load_pattern
+
+LOOM_MECHANISMS = ("heddle", "weft", "sley", "arm", "colour", "geneva", "knife", "cutter")
+CONTEXT_FIELDS = ("row", "column", "target_color")
+
+
+class LoomCycleEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, knot_env_id: str = "knotenv/SymmetricKnot-v0", pattern: str | Pattern = "star",
+                 rows: int | None = None, knots: int | None = None, palette: list[str] | None = None,
+                 randomize: int = 0, fidelity: str = "standard", config: Any = None,
+                 loom_config: str | dict | LoomConfig | None = None, obs_mode: str = "full",
+                 render_mode: str | None = None):
+        if obs_mode not in ("full", "knot"):
+            raise ValueError(f"obs_mode={obs_mode!r} is not allowed; choose 'full' or 'knot'")
+        self.lc: LoomConfig = make_loom_config(loom_config)
+        lf = self.lc.loom
+        self.pattern = load_pattern(pattern, rows, knots, fit=self.lc.pattern.fit, palette=palette)
+        self.pattern.check_fits(self.lc.pattern.palette_size, (lf.warps - 2 * lf.selvedge_warps) // 2)
+        self.obs_mode = obs_mode
+        self.render_mode = render_mode
+        self.knot_env = gym.make(knot_env_id, randomize=randomize, fidelity=fidelity, config=config,
+                                 render_mode=render_mode)
+        inner = self.knot_env.unwrapped
+        kcfg = getattr(inner, "base_cfg", inner.cfg)
+        self.mech = LoomMechanisms(self.lc, self.pattern.knots, kcfg.warp.pitch, kcfg.warp.tension,
+                                   self.lc.pattern.palette_size)
+        self.action_space = self.knot_env.action_space
+        n_knot = int(np.prod(self.knot_env.observation_space.shape))
+        r, k = self.pattern.rows, self.pattern.knots
+        self.context_layout = {"row": slice(n_knot, n_knot + 1), "column": slice(n_knot + 1, n_knot + 2),
+                               "target_color": slice(n_knot + 2, n_knot + 3),
+                               "carpet": slice(n_knot + 3, n_knot + 3 + r * k)}
+        n = n_knot if obs_mode == "knot" else n_knot + 3 + r * k
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
+        self._done = True
+        self._init_state()
+
+    # ------------------------------------------------------------------ delegation to the knot env
+    @property
+    def inner(self):
+        return self.knot_env.unwrapped
+
+    @property
+    def sim(self):
+        return self.inner.sim
+
+    @property
+    def cfg(self):
+        return self.inner.cfg
+
+    @property
+    def knot_site(self) -> np.ndarray:
+        return self.inner.knot_site
+
+    @property
+    def obs_layout(self) -> dict[str, slice]:
+        return self.inner.obs_layout
+
+    @property
+    def target_warps(self) -> tuple[int, int]:
+        return self.inner.target_warps
+
+    @property
+    def dt(self) -> float:
+        return self.inner.dt
+
+    def decode_obs(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        return self.inner.decode_obs(obs)
+
+    def yarn_points(self) -> np.ndarray:
+        return self.inner.yarn_points()
+
+    def warp_points(self) -> np.ndarray:
+        return self.inner.warp_points()
+
+    def action_to_ctrl(self, action):
+        return self.inner.action_to_ctrl(action)
+
+    def ctrl_to_action(self, ctrl):
+        return self.inner.ctrl_to_action(ctrl)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._init_state()
+        self.mech.reset()
+        self._done = False
+        self._prepare_knot(new_row=True)
+        obs_k, info_k = self.knot_env.reset(seed=self._knot_seed())
+        return self._obs(obs_k), self._info(info_k)
+
+    def step(self, action):
+        if self._done:
+            raise RuntimeError("the loom episode is over; call reset()")
+        obs_k, r_k, term, trunc, info_k = self.knot_env.step(action)
+        w = self.lc.reward
+        terms = {"knot": w.w_knot * float(r_k), "pattern": 0.0, "miss": 0.0}
+        knot_terms = dict(info_k.get("reward_terms", {}))
+        final_knot = None
+        terminated = truncated = False
+        if term or trunc:
+            final_knot = info_k
+            ok = cell_ok(self._record_knot(info_k))
+            terms["pattern"] = w.w_pattern * float(ok)
+            terms["miss"] = -w.w_miss * float(not ok)
+            try:
+                more = self._advance()
+            except MechanismFault as e:
+                self._fault, more, truncated = str(e), False, True
+            if more:
+                obs_k, info_k = self.knot_env.reset(seed=self._knot_seed())
+            else:
+                terminated = not truncated
+                self._done = True
+        info = self._info(info_k)
+        info["reward_terms"] = terms
+        info["knot_reward_terms"] = knot_terms
+        info["knot_done"] = final_knot is not None
+        if final_knot is not None:
+            info["knot_final_info"] = final_knot
+        if self._done:
+            s = self.summary()
+            info["is_success"] = s["pattern_fidelity"] >= 1.0
+            info["failure_reason"] = self._fault or (
+                None if info["is_success"] else f"pattern: {s['knots_ok']} of {s['knots_total']} knots right")
+            info["summary"] = s
+        return self._obs(obs_k), float(sum(terms.values())), terminated, truncated, info
+
+    def render(self):
+        return self.knot_env.render()
+
+    def close(self):
+        self.knot_env.close()
+
+    # ------------------------------------------------------------------ loom bookkeeping
+    def _init_state(self):
+        r, k = self.pattern.rows, self.pattern.knots
+        self.carpet: list[list[dict | None]] = [[None] * k for _ in range(r)]
+        self.times = {m: 0.0 for m in (*LOOM_MECHANISMS, "knot", "pull_test")}
+        self.row = self.col = 0
+        self.row_times: list[float] = []
+        self._row_start = 0.0
+        self._fault: str | None = None
+        self._yarn_color = -1
+        self._new_phases: list = []
+
+    @property
+    def loom_time(self) -> float:
+        """Sim time of the loom so far: every mechanism phase and every knot (pull test only if counted)."""
+        t = sum(self.times[m] for m in (*LOOM_MECHANISMS, "knot"))
+        return t + (self.times["pull_test"] if self.lc.sim.count_pull_test else 0.0)
+
+    def _knot_seed(self) -> int:
+        return int(self.np_random.integers(0, 2**31 - 1))
+
+    def _prepare_knot(self, new_row: bool):
+        """The automatic phases before knot (row, col): row weaving if new, arm travel, pile preparation."""
+        n0 = len(self.mech.log)
+        if new_row:
+            self._row_start = self.loom_time
+            for m, t in self.mech.row_weaving().items():
+                self.times[m] += t
+        self.times["arm"] += self.mech.arm_to_pair(self.col)
+        times, self._yarn_color = self.mech.prepare_pile(int(self.pattern.grid[self.row, self.col]))
+        for m, t in times.items():
+            self.times[m] += t
+        self._new_phases = [(p.mechanism, p.phase, p.duration) for p in self.mech.log[n0:]]
+
+    def _record_knot(self, info_k: dict) -> dict:
+        task = self.inner.cfg.task
+        pull = task.pull_duration if info_k.get("knot_holds") is not None else 0.0
+        t_knot = float(info_k["sim_time"]) - pull
+        self.times["knot"] += t_knot
+        self.times["pull_test"] += pull
+        cell = {"class": info_k.get("knot_class"), "color": int(self._yarn_color),
+                "target_color": int(self.pattern.grid[self.row, self.col]), "holds": info_k.get("knot_holds"),
+                "time": t_knot, "verified": bool(info_k.get("is_success", False)),
+                "failure_reason": info_k.get("failure_reason"), "finished_at": self.loom_time}
+        self.carpet[self.row][self.col] = cell
+        return cell
+
+    def _advance(self) -> bool:
+        """Move on to the next knot, running the automatic phases; False when the carpet is complete."""
+        self.col += 1
+        if self.col < self.pattern.knots:
+            self._prepare_knot(new_row=False)
+            return True
+        r = self.row
+        every = self.lc.cutter.every_rows
+        if (r + 1) % every == 0 or r == self.pattern.rows - 1:
+            self.times["cutter"] += self.mech.cut_pile()
+            self._new_phases = [(p.mechanism, p.phase, p.duration) for p in self.mech.log[-1:]]
+        self.row_times.append(self.loom_time - self._row_start)
+        if r + 1 == self.pattern.rows:
+            self.col = self.pattern.knots - 1
+            return False
+        self.row, self.col = r + 1, 0
+        self._prepare_knot(new_row=True)
+        return True
+
+    # ------------------------------------------------------------------ observation and info
+    def context(self) -> np.ndarray:
+        grid = np.array([[0.0 if c is None else (1.0 if cell_ok(c) else -1.0) for c in row] for row in self.carpet])
+        head = [self.row, self.col, int(self.pattern.grid[self.row, self.col])]
+        return np.concatenate([np.asarray(head, dtype=float), grid.ravel()]).astype(np.float32)
+
+    def decode_context(self, obs: np.ndarray) -> dict[str, Any]:
+        """Loom context fields of a full observation (row, column, target colour, carpet grid)."""
+        o = np.asarray(obs)
+        out: dict[str, Any] = {k: int(round(float(o[..., s][..., 0]))) for k, s in self.context_layout.items()
+                               if k in CONTEXT_FIELDS}
+        out["carpet"] = o[..., self.context_layout["carpet"]].reshape(self.pattern.rows, self.pattern.knots)
+        return out
+
+    def _obs(self, obs_k: np.ndarray) -> np.ndarray:
+        obs_k = np.asarray(obs_k, dtype=np.float32)
+        if self.obs_mode == "knot":
+            return obs_k
+        return np.concatenate([obs_k, self.context()])
+
+    def _info(self, info_k: dict) -> dict:
+        info = {k: v for k, v in info_k.items() if k not in ("reward_terms", "failure_reason", "is_success")}
+        info["is_success"] = False
+        info["carpet"] = [list(r) for r in self.carpet]
+        loom = {"row": self.row, "column": self.col, "target_color": int(self.pattern.grid[self.row, self.col]),
+                "yarn_color": self._yarn_color, "phase": "fault" if self._fault else ("done" if self._done else "knot"),
+                "loom_time": self.loom_time, "times": dict(self.times), "row_times": list(self.row_times),
+                "mechanism_phases": self._new_phases, "fault": self._fault}
+        if self.obs_mode == "knot":
+            loom["context"] = self.context()
+        info["loom"] = loom
+        self._new_phases = []
+        return info
+
+    # ------------------------------------------------------------------ metrics
+    def summary(self) -> dict[str, Any]:
+        """Pattern fidelity, throughput, row time and time shares of the patch so far."""
+        cells = [c for row in self.carpet for c in row]
+        done = [c for c in cells if c is not None]
+        ok = sum(cell_ok(c) for c in done)
+        t = self.loom_time
+        t_pull = self.times["pull_test"]
+        t_all = t if self.lc.sim.count_pull_test else t + t_pull
+        shares = {m: (self.times[m] / t if t > 0 else 0.0) for m in (*LOOM_MECHANISMS, "knot")}
+        if self.lc.sim.count_pull_test:
+            shares["pull_test"] = t_pull / t if t > 0 else 0.0
+        return {
+            "rows": self.pattern.rows,
+            "knots": self.pattern.knots,
+            "knots_total": len(cells),
+            "knots_done": len(done),
+            "knots_ok": int(ok),
+            "pattern_fidelity": ok / len(cells),
+            "loom_time": t,
+            "pull_test_time": t_pull,
+            "pull_test_counted": self.lc.sim.count_pull_test,
+            "knots_per_minute": 60.0 * len(done) / t if t > 0 else 0.0,
+            "knots_per_minute_with_pull_test": 60.0 * len(done) / t_all if t_all > 0 else 0.0,
+            "seconds_per_knot": t / len(done) if done else None,
+            "row_time_mean": float(np.mean(self.row_times)) if self.row_times else None,
+            "row_times": list(self.row_times),
+            "times": dict(self.times),
+            "time_shares": shares,
+            "loads": dict(self.mech.loads),
+            "fault": self._fault,
+        }

@@ -1,0 +1,131 @@
+"""The benchmark command: its quick mode writes well-formed JSON with positive, finite figures.
+
+No timing thresholds: the numbers depend on the machine and its load.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from knotenv import bench
+from knotenv.bench_util import loglog_slope, summary, write_json_atomic
+
+TOP_LEVEL = ("rtf_standard", "rtf_fast", "env_overhead", "physics_steps_per_s")
+BLOCKS = (
+    "machine",
+    "load",
+    "command",
+    "episodes",
+    "knots_per_core_hour",
+    "profile",
+    "parallel",
+    "memory",
+    "cost_growth",
+)
+# figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
+# bench fault), and a second env may reuse memory the allocator already holds
+MAY_BE_ZERO = ("knots_per_core_hour", "second_env_created_mb", "second_env_peak_mb")
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    assert bench.main(["--quick", "--json", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def _figures(obj, path=""):
+    """Every ``{"median", "min", "max", "runs"}`` dict in the result, with its path."""
+    if isinstance(obj, dict):
+        if {"median", "min", "max", "runs"} <= obj.keys():
+            yield path, obj
+        for k, v in obj.items():
+            yield from _figures(v, f"{path}.{k}")
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _figures(v, f"{path}[{i}]")
+
+
+def test_required_keys_and_plain_numbers(quick):
+    for k in TOP_LEVEL:
+        assert isinstance(quick[k], float), k
+        assert math.isfinite(quick[k]), k
+    for k in BLOCKS:
+        assert k in quick, k
+    assert quick["mode"] == "quick"
+    assert set(quick["episodes"]) == {"standard", "fast"}
+    for fid, blk in quick["episodes"].items():
+        assert blk["timestep"] > 0 and blk["frame_skip"] >= 1, fid
+    m = quick["machine"]
+    assert m["cpu_count"] >= 1 and m["cpu_model"] and m["python"]
+    assert {"mujoco", "numpy", "gymnasium", "torch"} <= m["versions"].keys()
+    assert "--quick" in quick["command"]
+
+
+def test_top_level_figures_are_the_medians(quick):
+    std, fast = quick["episodes"]["standard"]["figures"], quick["episodes"]["fast"]["figures"]
+    assert quick["rtf_standard"] == std["rtf"]["median"] > 0
+    assert quick["rtf_fast"] == fast["rtf"]["median"] > 0
+    assert quick["physics_steps_per_s"] == std["physics_steps_per_s"]["median"] > 0
+    assert quick["env_overhead"] == std["env_overhead"]["median"] > -1.0  # env wall / physics wall > 0
+
+
+def test_every_figure_positive_and_finite(quick):
+    figs = list(_figures(quick))
+    assert len(figs) > 20
+    for path, f in figs:
+        assert f["runs"] >= 1, path
+        assert f["min"] <= f["median"] <= f["max"], path
+        for v in (f["median"], f["min"], f["max"]):
+            assert isinstance(v, (int, float)) and math.isfinite(v), path
+            if "env_overhead" in path:
+                assert v > -1.0, path
+            elif any(k in path for k in MAY_BE_ZERO):
+                assert v >= 0.0, path
+            else:
+                assert v > 0.0, path
+
+
+def test_profile_shares_and_sweeps(quick):
+    for fid, p in quick["profile"].items():
+        parts = p["collision_share"] + p["constraint_share"] + p["rest_share"]
+        assert parts == pytest.approx(1.0, abs=1e-6), fid
+        assert 0.0 <= p["python_share"]["median"] < 1.0, fid
+    for fid, blk in quick["episodes"].items():
+        for r in blk["runs"]:
+            assert r["replay_max_qpos_deviation"] == 0.0, fid  # the shadow replay is the episode's own workload
+    for name in ("segments", "warps"):
+        blk = quick["cost_growth"][name]
+        timed = [p for p in blk["points"] if "skipped" not in p]
+        assert len(timed) >= 2, name
+        assert blk["loglog_slope"] is not None and math.isfinite(blk["loglog_slope"]), name
+    for blk in quick["parallel"].values():
+        assert blk["ratio_2env_vs_1env"] > 0
+
+
+def test_summary_and_slope():
+    s = summary([3.0, 1.0, 2.0])
+    assert s == {"median": 2.0, "min": 1.0, "max": 3.0, "runs": 3}
+    with pytest.raises(ValueError):
+        summary([])
+    n = np.array([16, 24, 32, 64])
+    assert loglog_slope(n, 1e-6 * n**1.5) == pytest.approx(1.5)
+    assert loglog_slope([16], [1.0]) is None
+
+
+def test_json_written_atomically(tmp_path):
+    p = tmp_path / "sub" / "r.json"
+    write_json_atomic(p, {"a": np.float64(1.5), "b": float("nan"), "c": (1, 2)})
+    assert json.loads(p.read_text()) == {"a": 1.5, "b": None, "c": [1, 2]}
+    assert [x.name for x in p.parent.iterdir()] == ["r.json"]  # no temp file left behind
+
+
+def test_bad_runs_refused():
+    with pytest.raises(SystemExit):
+        bench.main(["--quick", "--runs", "0"])
+    with pytest.raises(ValueError, match="runs"):
+        bench.run(quick=True, runs=0)

@@ -1,0 +1,237 @@
+"""train.py end to end on tiny budgets: run folder, reload, resume, seeding, config refusal."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import knotenv  # noqa: F401
+from knotenv.config import ConfigError, make_config
+from knotenv.training.config import TrainConfig, resolve
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+
+# a few hundred steps: tiny rollouts and nets, fast fidelity, 0.5 s episodes (50 steps), 1 eval episode
+TINY = {
+    "train.total_timesteps": 128,
+    "train.n_envs": 2,
+    "train.progress_bar": False,
+    "train.verbose": 0,
+    "ppo.n_steps": 32,
+    "ppo.batch_size": 32,
+    "ppo.n_epochs": 2,
+    "ppo.net_arch": [16, 16],
+    "sac.learning_starts": 32,
+    "sac.batch_size": 16,
+    "sac.buffer_size": 1000,
+    "sac.net_arch": [16, 16],
+    "eval.freq": 64,
+    "eval.episodes": 1,
+    "checkpoint.freq": 64,
+    "final_eval.episodes": 1,
+    "final_eval.fidelity": "fast",
+    "env.task.time_limit": 0.5,
+}
+
+
+def _load_train_script():
+    spec = importlib.util.spec_from_file_location("train_script", ROOT / "train.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+train_script = _load_train_script()
+
+
+def kv(d: dict) -> list[str]:
+    return [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in d.items()]
+
+
+def probe_obs(n: int = 3) -> np.ndarray:
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={"task.time_limit": 0.5})
+    obs, _ = env.reset(seed=7)
+    out = [obs]
+    for _ in range(n - 1):
+        obs, *_ = env.step(env.action_space.sample() * 0)
+        out.append(obs)
+    return np.stack(out), env
+
+
+# ---------------------------------------------------------------------------------------- config checks
+@pytest.mark.parametrize("name", ["default", "ppo_residual", "sac_residual", "ppo_full", "fast"])
+def test_shipped_configs_resolve(name):
+    cfg = resolve(CONFIGS / f"{name}.yaml")
+    assert isinstance(cfg, TrainConfig)
+
+
+def test_fast_yaml_is_the_fast_fidelity():
+    assert make_config(str(CONFIGS / "fast.yaml"), fidelity="standard") == make_config(None, fidelity="fast")
+    assert make_config(str(CONFIGS / "fast.yaml"), fidelity="standard") != make_config(None, fidelity="standard")
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("ppo.n_stepz=64", ["ppo.n_stepz", "n_steps"]),
+        ("bogus=1", ["bogus"]),
+        ("ppo.n_steps=1", ["ppo.n_steps", "[2,"]),
+        ("train.algo=a2c", ["train.algo", "ppo", "sac"]),
+        ("env.task.time_limit=0.01", ["task.time_limit", "0.5"]),
+        ("env.task.time_limt=1.0", ["time_limt", "time_limit"]),
+        ("residual.scale=-1", ["residual.scale", "[0.0, 1.0]"]),
+        ("ppo.batch_size=100000", ["ppo.batch_size", "n_steps"]),
+        ("ppo.net_arch=[0]", ["ppo.net_arch"]),
+    ],
+)
+def test_bad_config_refused_before_training(tmp_path, capsys, override, words):
+    run = tmp_path / "run"
+    rc = train_script.main(["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), override])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "config error" in err
+    for w in words:
+        assert w in err
+    assert not run.exists()  # nothing was started
+
+
+def test_bad_yaml_key_refused(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("train:\n  algo: ppo\n  totl_timesteps: 10\n")
+    with pytest.raises(ConfigError, match="totl_timesteps"):
+        resolve(bad)
+
+
+def test_resume_refuses_config_changes(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    rc = train_script.main(["--resume", str(run), "ppo.n_steps=64"])
+    assert rc == 2 and "ppo.n_steps" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------- end to end
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    """One CLI run of 128 steps (residual PPO) with periodic eval, checkpoints and a 1-episode final eval."""
+    run = tmp_path_factory.mktemp("train") / "run"
+    rc = train_script.main(["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), *kv(TINY)])
+    assert rc == 0
+    return run
+
+
+def test_run_folder_contents(trained_run):
+    run = trained_run
+    for name in ("config.yaml", "model.zip", "vecnormalize.pkl", "policy_meta.json", "eval.json",
+                 "learning_curve.png", "run.json", "eval/evaluations.npz"):
+        assert (run / name).is_file(), name
+    assert not list(run.rglob(".*.tmp*"))  # no temporary files left behind
+    assert (run / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list((run / "tb").rglob("events.out.tfevents*"))
+    # every checkpoint has its VecNormalize stats next to it
+    zips = sorted((run / "checkpoints").glob("model_*_steps.zip"))
+    assert [z.name for z in zips] == ["model_128_steps.zip", "model_64_steps.zip"]
+    for z in zips:
+        steps = z.name.split("_")[1]
+        assert (run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl").is_file()
+    # config.yaml: every field of every section, plus the resolved env config
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    for sec in dataclasses.fields(TrainConfig):
+        if sec.name != "env":
+            assert set(cfg[sec.name]) == {f.name for f in dataclasses.fields(sec.default_factory())}
+    assert cfg["env"] == {"task": {"time_limit": 0.5}}
+    assert cfg["env_resolved"]["fast"]["task"]["time_limit"] == 0.5
+    assert cfg["train"]["total_timesteps"] == 128
+    meta = json.loads((run / "policy_meta.json").read_text())
+    assert meta["residual"] == {"base": "scripted-symmetric", "scale": 0.2}
+    report = json.loads((run / "eval.json").read_text())
+    assert set(report["policies"]) == {str(run / "model.zip"), "scripted-symmetric"}
+    for fig in report["policies"].values():
+        assert fig["episodes"] == 1 and "success_rate" in fig
+    with np.load(run / "eval" / "evaluations.npz") as d:
+        assert list(d["timesteps"]) == [64, 128]
+        assert d["successes"].shape == (2, 1)
+
+
+def test_reloaded_model_acts_the_same(trained_run):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from policies.loading import load_policy
+
+    run = trained_run
+    obs, env = probe_obs()
+    a = PPO.load(run / "model.zip", device="cpu")
+    b = PPO.load(run / "checkpoints" / "model_128_steps.zip", device="cpu")
+    vn = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    x = vn.normalize_obs(obs)
+    act_a, _ = a.predict(x, deterministic=True)
+    act_b, _ = b.predict(x, deterministic=True)
+    np.testing.assert_array_equal(act_a, act_b)
+    assert a.num_timesteps == 128
+    # the harness loader rebuilds the residual policy: clip(base + 0.2 * model(normalized obs))
+    pol = load_policy(str(run / "model.zip"), env)
+    base = load_policy("scripted-symmetric", env)
+    for o, ar in zip(obs, act_a, strict=True):
+        got, _ = pol.predict(o, deterministic=True)
+        want = np.clip(base.predict(o)[0] + 0.2 * np.clip(ar, -1, 1), -1, 1)
+        np.testing.assert_allclose(got, want, atol=1e-6)
+
+
+def test_resume_continues_the_timestep_count(trained_run):
+    from stable_baselines3 import PPO
+
+    run = trained_run
+    before = json.loads((run / "run.json").read_text())
+    rc = train_script.main(["--resume", str(run), "--total-timesteps", "256", "final_eval.episodes=0"])
+    assert rc == 0
+    model = PPO.load(run / "model.zip", device="cpu")
+    assert model.num_timesteps == 256
+    assert (run / "checkpoints" / "model_256_steps.zip").is_file()
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    assert cfg["train"]["total_timesteps"] == 128  # the run's config is kept; only the budget was extended
+    info = json.loads((run / "run.json").read_text())
+    assert len(info["segments"]) == len(before["segments"]) + 1
+    assert info["segments"][-1]["started_at_steps"] == 128
+    with np.load(run / "eval" / "evaluations.npz") as d:  # the learning curve keeps the first segment
+        assert list(d["timesteps"]) == [64, 128, 192, 256]
+
+
+# ---------------------------------------------------------------------------------------- seeding, algorithms
+def _train(tmp_path, name, **over):
+    from knotenv.training.trainer import train_model
+
+    cfg = resolve(CONFIGS / name, {**TINY, "eval.freq": 0, "checkpoint.freq": 0, "train.total_timesteps": 64, **over})
+    model, _ = train_model(cfg, tmp_path / f"{name}-{over.get('train.seed', 0)}-{len(list(tmp_path.iterdir()))}")
+    return model
+
+
+def test_training_is_seeded(tmp_path):
+    obs, _ = probe_obs()
+    a = _train(tmp_path, "default.yaml", **{"train.seed": 3})
+    b = _train(tmp_path, "default.yaml", **{"train.seed": 3})
+    c = _train(tmp_path, "default.yaml", **{"train.seed": 4})
+    pa, pb, pc = (m.predict(obs, deterministic=True)[0] for m in (a, b, c))
+    np.testing.assert_array_equal(pa, pb)
+    assert not np.array_equal(pa, pc)
+
+
+@pytest.mark.parametrize("name", ["sac_residual.yaml", "ppo_full.yaml"])
+def test_other_algorithms_train_and_save(tmp_path, name):
+    from stable_baselines3 import PPO, SAC
+
+    model = _train(tmp_path, name)
+    assert model.num_timesteps == 64
+    run = next(tmp_path.iterdir())
+    cls = SAC if name.startswith("sac") else PPO
+    assert isinstance(model, cls)
+    assert cls.load(run / "model.zip", device="cpu").num_timesteps == 64
+    meta = json.loads((run / "policy_meta.json").read_text())
+    assert (meta["residual"] is None) == (name == "ppo_full.yaml")

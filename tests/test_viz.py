@@ -1,0 +1,366 @@
+"""Rerun recording: what is logged matches the env, and logging never changes the simulation."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # effective only if nothing imported mujoco yet
+
+from collections import defaultdict  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pyarrow as pa  # noqa: E402
+import pytest  # noqa: E402
+import rerun as rr  # noqa: E402
+
+import knotenv  # noqa: E402, F401
+from knotenv import demo  # noqa: E402
+from knotenv.viz import (  # noqa: E402
+    EpisodeRecorder,
+    RerunRecord,
+    capture_frame,
+    carpet_image,
+    log_carpet,
+    tension_color,
+)
+from knotenv.viz.carpet import CELL  # noqa: E402
+from policies.scripted import SymmetricKnotPolicy  # noqa: E402
+
+ENV_ID = "knotenv/SymmetricKnot-v0"
+SEED = 3
+IMAGES_EVERY = 60
+
+
+def _gl_available() -> bool:
+    try:
+        r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16)
+        r.close()
+        return True
+    except Exception:  # noqa: BLE001 - any GL failure means no offscreen rendering here
+        return False
+
+
+GL = _gl_available()
+
+
+# ---------------------------------------------------------------------- helpers
+def read_rrd(path) -> dict[str, list[pa.RecordBatch]]:
+    out = defaultdict(list)
+    for chunk in rr.chunk.RrdReader(path).stream().to_chunks():
+        out[chunk.entity_path.lstrip("/")].append(chunk.to_record_batch())
+    return out
+
+
+def temporal(batches: list[pa.RecordBatch], component: str) -> tuple[np.ndarray, np.ndarray, list]:
+    """(steps, sim_time ns, values) of one component over the temporal rows, in file order."""
+    steps, times, vals = [], [], []
+    for b in batches:
+        names = b.schema.names
+        if "step" not in names or component not in names:
+            continue
+        steps += b.column("step").to_pylist()
+        if "sim_time" in names:
+            times += b.column("sim_time").cast(pa.int64()).to_pylist()
+        vals += b.column(component).to_pylist()
+    return np.asarray(steps), np.asarray(times), vals
+
+
+def by_step(batches, component) -> dict[int, object]:
+    steps, _, vals = temporal(batches, component)
+    return dict(zip(steps.tolist(), vals, strict=True))
+
+
+def run_episode(recorder=None, max_steps=None, seed=SEED):
+    """Scripted fast episode; returns per-step copies of what the env exposes (index = step)."""
+    env = gym.make(ENV_ID, fidelity="fast")
+    policy = SymmetricKnotPolicy(env)
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    if recorder is not None:
+        recorder.on_reset(env, obs, info, policy=policy)
+    rec = {
+        "yarn": [env.unwrapped.yarn_points().copy()],
+        "obs": [obs.copy()],
+        "wraps": [info["wraps"]],
+        "sim_time": [info["sim_time"]],
+        "reward": [0.0],
+        "frames": {},
+        "n_warps": env.unwrapped.sim.n_warps,
+    }
+    while True:
+        action, _ = policy.predict(obs)
+        obs, reward, term, trunc, info = env.step(action)
+        if recorder is not None:
+            recorder.on_step(env, obs, action, reward, info, policy=policy)
+        rec["yarn"].append(env.unwrapped.yarn_points().copy())
+        rec["obs"].append(obs.copy())
+        rec["wraps"].append(info["wraps"])
+        rec["sim_time"].append(info["sim_time"])
+        rec["reward"].append(reward)
+        if env.unwrapped.sim.data.ncon and len(rec["frames"]) < 3 and len(rec["obs"]) % 30 == 0:
+            rec["frames"][len(rec["obs"]) - 1] = (capture_frame(env, info, policy), env)
+        if term or trunc or (max_steps and len(rec["obs"]) > max_steps):
+            break
+    rec["info"] = info
+    if recorder is not None:
+        recorder.close()
+    return rec
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("viz") / "episode.rrd"
+    rec = run_episode(
+        EpisodeRecorder(str(path), "test", images_every=IMAGES_EVERY if GL else None, image_size=(96, 128))
+    )
+    plain = run_episode(None)
+    return {"path": path, "rec": rec, "plain": plain, "data": read_rrd(path)}
+
+
+# ---------------------------------------------------------------------- the recorded episode
+def test_episode_is_a_real_knot(recorded):
+    info = recorded["rec"]["info"]
+    assert info["knot_class"] == "symmetric" and min(info["wraps"]) > 0.5  # so the wraps checks compare something
+
+
+def test_expected_entity_paths_exist(recorded):
+    data = recorded["data"]
+    n_warps = recorded["rec"]["n_warps"]
+    expected = [
+        "world/yarn",
+        "world/yarn/tails",
+        "world/fell",
+        "world/weft",
+        "world/contacts",
+        "phase",
+        "plots/wraps/left",
+        "plots/wraps/right",
+        "plots/knot_class",
+        "plots/reward/progress",
+        "plots/reward/total",
+        "plots/ctrl/arm_x",
+        "plots/ctrl/pile_grip",
+        "plots/tension/w0",
+    ]
+    expected += [f"world/warps/w{k}" for k in range(n_warps)]
+    expected += [
+        f"world/mech/{b}"
+        for b in (
+            "carriage",
+            "spreader",
+            "spreader_jl",
+            "spreader_jr",
+            "finger_l",
+            "finger_r",
+            "finger_l_arm",
+            "finger_r_arm",
+            "finger_l_tip",
+            "finger_r_tip",
+            "finger_l_jawb",
+            "finger_r_jawb",
+            "pile",
+            "pile_jawb",
+        )
+    ]
+    missing = [p for p in expected if p not in data]
+    assert not missing, f"missing entities {missing}; have {sorted(data)}"
+
+
+def test_logged_yarn_equals_yarn_points_every_step(recorded):
+    rec = recorded["rec"]
+    strips = by_step(recorded["data"]["world/yarn"], "LineStrips3D:strips")
+    assert sorted(strips) == list(range(len(rec["yarn"])))
+    for step, yarn in enumerate(rec["yarn"]):
+        (logged,) = strips[step]  # one strip per row
+        np.testing.assert_array_equal(
+            np.asarray(logged, dtype=np.float32), yarn.astype(np.float32), err_msg=f"step {step}"
+        )
+    tails = by_step(recorded["data"]["world/yarn/tails"], "Points3D:positions")
+    np.testing.assert_array_equal(np.asarray(tails[10], dtype=np.float32), rec["yarn"][10][[0, -1]].astype(np.float32))
+
+
+def test_logged_wraps_equal_info_wraps(recorded):
+    rec = recorded["rec"]
+    for side, i in (("left", 0), ("right", 1)):
+        logged = by_step(recorded["data"][f"plots/wraps/{side}"], "Scalars:scalars")
+        assert sorted(logged) == list(range(len(rec["wraps"])))
+        got = np.array([logged[s][0] for s in range(len(rec["wraps"]))])
+        np.testing.assert_array_equal(got, np.array([w[i] for w in rec["wraps"]]))
+
+
+def test_timelines_monotonic_and_sim_time_matches(recorded):
+    rec = recorded["rec"]
+    for entity, component in (
+        ("world/yarn", "LineStrips3D:strips"),
+        ("plots/wraps/left", "Scalars:scalars"),
+        ("world/mech/finger_l", "Transform3D:translation"),
+    ):
+        steps, times, _ = temporal(recorded["data"][entity], component)
+        order = np.argsort(steps, kind="stable")
+        assert np.all(np.diff(steps[order]) == 1), entity
+        assert np.all(np.diff(times[order]) > 0), entity
+    steps, times, _ = temporal(recorded["data"]["world/yarn"], "LineStrips3D:strips")
+    want = np.array(rec["sim_time"])[steps] * 1e9
+    assert np.max(np.abs(times - want)) <= 1.0  # ns
+
+
+def test_logging_does_not_change_the_simulation(recorded):
+    rec, plain = recorded["rec"], recorded["plain"]
+    assert len(rec["obs"]) == len(plain["obs"])
+    for step in range(len(rec["obs"])):
+        assert np.array_equal(rec["yarn"][step], plain["yarn"][step]), f"yarn differs at step {step}"
+        assert np.array_equal(rec["obs"][step], plain["obs"][step]), f"obs differs at step {step}"
+        assert rec["reward"][step] == plain["reward"][step]
+
+
+def test_contacts_are_yarn_warp_only_with_forces_on_the_yarn(recorded):
+    frames = recorded["rec"]["frames"]
+    assert frames, "expected some steps with contacts"
+    for frame, _env in frames.values():
+        c = frame["contacts"]
+        assert c["pos"].shape == c["force"].shape and c["pos"].shape[1] == 3
+        assert np.all(np.isfinite(c["force"]))
+    logged = by_step(recorded["data"]["world/contacts"], "Arrows3D:origins")
+    step, (frame, _) = next(iter(frames.items()))
+    np.testing.assert_array_equal(
+        np.asarray(logged[step], dtype=np.float32).reshape(-1, 3), frame["contacts"]["pos"].astype(np.float32)
+    )
+
+
+def test_capture_frame_reads_only_yarn_loom_contacts():
+    env = gym.make(ENV_ID, fidelity="fast")
+    policy = SymmetricKnotPolicy(env)
+    obs, info = env.reset(seed=SEED)
+    d, m = env.unwrapped.sim.data, env.unwrapped.sim.model
+    for _ in range(60):
+        obs, _, _, _, info = env.step(policy.predict(obs)[0])
+    names = [(m.geom(g1).name, m.geom(g2).name) for g1, g2 in d.contact.geom[: d.ncon]]
+    pairs = [n for n in names if {a.split("/")[0] for a in n} == {"yarn", "loom"}]
+    frame = capture_frame(env, info, policy)
+    assert len(frame["contacts"]["pos"]) == len(pairs)
+    assert frame["scalars"]["wraps/left"] == info["wraps"][0]
+    assert frame["phase"] == policy.phase_name()
+    assert set(frame["mech"]) >= {"carriage", "spreader", "finger_l_tip", "pile_jawb"}
+    np.testing.assert_array_equal(frame["yarn"], env.unwrapped.yarn_points())
+
+
+@pytest.mark.skipif(not GL, reason="no offscreen OpenGL (set MUJOCO_GL=egl)")
+def test_camera_images_logged_every_n_steps(recorded):
+    steps, _, _ = temporal(recorded["data"]["camera/closeup"], "EncodedImage:blob")
+    assert list(steps) == list(range(0, len(recorded["rec"]["obs"]), IMAGES_EVERY))
+
+
+# ---------------------------------------------------------------------- wrapper, multi-episode
+def test_wrapper_passes_everything_through_and_records_two_episodes(tmp_path):
+    path = tmp_path / "wrapped.rrd"
+    plain = gym.make(ENV_ID, fidelity="fast")
+    wrapped = RerunRecord(gym.make(ENV_ID, fidelity="fast"), str(path), "wrapped")
+    n = 12
+    for episode in range(2):
+        o1, i1 = plain.reset(seed=episode)
+        o2, i2 = wrapped.reset(seed=episode)
+        assert np.array_equal(o1, o2) and i1["wraps"] == i2["wraps"]
+        policy = SymmetricKnotPolicy(plain)
+        for _ in range(n):
+            a, _ = policy.predict(o1)
+            o1, r1, t1, u1, i1 = plain.step(a)
+            o2, r2, t2, u2, i2 = wrapped.step(a)
+            assert np.array_equal(o1, o2) and r1 == r2 and (t1, u1) == (t2, u2)
+            assert i1["reward_terms"] == i2["reward_terms"]
+    wrapped.close()
+    data = read_rrd(path)
+    steps, times, _ = temporal(data["world/yarn"], "LineStrips3D:strips")
+    assert list(steps) == list(range(2 * (n + 1)))
+    assert np.all(np.diff(times) > 0)  # sim_time runs on across episodes
+    ep_steps = [b.column("episode").to_pylist() for b in data["world/yarn"] if "episode" in b.schema.names]
+    assert sorted(set(sum(ep_steps, []))) == [0, 1]
+
+
+# ---------------------------------------------------------------------- carpet
+GRID = [
+    [
+        {"class": "symmetric", "color": (1.0, 0.0, 0.0), "holds": True, "time": 1.0},
+        {"class": "none", "color": "#00ff00", "holds": False, "time": 2.0},
+    ],
+    [{"class": "symmetric", "color": (0, 0, 255), "holds": True, "time": 3.0}, None],
+]
+PATTERN = [[(255, 0, 0), (0, 255, 0)], [(0, 0, 255), (200, 200, 0)]]
+
+
+def _fill(img, row, col, rows):
+    """A pixel of cell (row, col) off both diagonals of a failure cross."""
+    return img[(rows - 1 - row) * CELL + 2, col * CELL + 4]
+
+
+def test_carpet_image_colours_failures_and_pending_cells():
+    img = carpet_image(GRID, PATTERN)
+    assert img.shape == (2 * CELL, 2 * CELL, 3)
+    assert tuple(_fill(img, 0, 0, 2)) == (255, 0, 0)  # row 0 is drawn at the bottom
+    assert tuple(_fill(img, 1, 0, 2)) == (0, 0, 255)
+    failed = _fill(img, 0, 1, 2)
+    assert tuple(failed) == (0, 127, 0)  # darkened, not the plain colour
+    mid = CELL + 1 + (CELL - 1) // 2  # centre of the bottom-right tile (row 0, col 1)
+    assert tuple(img[mid, mid]) == (255, 255, 255)  # ... and crossed (white on a dark colour)
+    pending = _fill(img, 1, 1, 2)
+    assert 0 < pending[0] < 200 and pending[2] < pending[0]  # dimmed pattern colour
+
+
+def test_recorder_logs_carpet_when_info_has_it(tmp_path):
+    path = tmp_path / "carpet.rrd"
+    env = gym.make(ENV_ID, fidelity="fast")
+    policy = SymmetricKnotPolicy(env)
+    recorder = EpisodeRecorder(str(path), "carpet")
+    obs, info = env.reset(seed=0)
+    recorder.on_reset(env, obs, info)
+    for k in range(3):
+        action, _ = policy.predict(obs)
+        obs, r, _, _, info = env.step(action)
+        grid = GRID if k else GRID[:1]
+        recorder.on_step(env, obs, action, r, {**info, "carpet": grid}, policy=policy)
+    recorder.close()
+    data = read_rrd(path)
+    steps, _, blobs = temporal(data["carpet/image"], "Image:buffer")
+    assert list(steps) == [1, 2]  # logged when the grid changed, not on every step
+    assert by_step(data["plots/carpet/failed"], "Scalars:scalars")[2] == [1.0]
+
+
+def test_log_carpet_direct_and_defensive(tmp_path):
+    path = tmp_path / "c.rrd"
+    s = rr.RecordingStream("test")
+    s.save(str(path))
+    s.set_time("step", sequence=0)
+    log_carpet(s, None)  # nothing to log
+    log_carpet(s, GRID, PATTERN)
+    s.disconnect()
+    data = read_rrd(path)
+    assert "carpet/image" in data and by_step(data["plots/carpet/knots"], "Scalars:scalars")[0] == [3.0]
+
+
+# ---------------------------------------------------------------------- targets, demo, colours
+def test_bad_target_and_headless_spawn_fail_clearly(monkeypatch):
+    with pytest.raises(ValueError, match=r"\.rrd"):
+        EpisodeRecorder("out.txt", "x")
+    with pytest.raises(ValueError, match="images_every"):
+        EpisodeRecorder("x.rrd", "x", images_every=0)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="display"):
+        EpisodeRecorder("spawn", "x")
+
+
+def test_tension_colormap_runs_from_warp_colour_to_red():
+    c = tension_color(np.array([10.0, 15.0, 30.0, 45.0, 60.0, 90.0]), 15.0, 60.0)
+    assert tuple(c[0]) == tuple(c[1]) == (238, 230, 210)
+    assert tuple(c[4]) == tuple(c[5]) == (200, 20, 20)
+    assert np.all(np.diff(c[1:5, 1].astype(int)) < 0)  # less green as the tension rises
+
+
+def test_demo_records_and_prints_the_outcome(tmp_path, capsys):
+    path = tmp_path / "demo.rrd"
+    assert demo.main(["--fidelity", "fast", "--seed", "1", "--rerun", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "class=" in out and "holds=" in out and "knot_time=" in out
+    assert path.is_file() and not (tmp_path / "demo.rrd.tmp").exists()
+    assert "world/yarn" in read_rrd(path)
