@@ -53,6 +53,7 @@ class ScriptedKnotPolicy:
 
     knot = "symmetric"
     track_knot_y = ("spreader_out", "push_down", "release", "retract")
+    lower_to_knot = False  # lower the comb only down to just above the observed knot
 
     def __init__(self, env):
         self.env = _unwrap(env)
@@ -104,6 +105,12 @@ class ScriptedKnotPolicy:
         xl = np.interp(z, wl[:, 2], wl[:, 0])
         xr = np.interp(z, wr[:, 2], wr[:, 0])
         t["arm_x"] = 0.5 * (xl + xr)  # centre the weaver on the actual pair
+        if phase.name == "lower" and self.lower_to_knot:
+            top = self._knot_top(f)
+            if top is not None:
+                c = self.cfg
+                comb = top + 0.7e-3 - (c.fell.z_top + c.weaver.knot_height + c.weaver.pusher_z)
+                t["arm_z"] = float(np.clip(comb, targets["arm_z"], 0.0))
         if phase.name in self.track_knot_y:
             # the tightened knot drags the warps forward: keep the comb over where the knot is
             t["arm_y"] = 0.5 * (wl[:, 1].min() + wr[:, 1].min())
@@ -112,6 +119,17 @@ class ScriptedKnotPolicy:
             arm_y = targets.get("arm_y", 0.0)
             t["pile_reach"] = float(np.mean(ends[:, 1])) - arm_y
         return t
+
+    @staticmethod
+    def _knot_top(f: dict) -> float | None:
+        """Highest observed yarn keypoint within 3 mm (xy) of a target warp: the top of the knot body."""
+        y = f["yarn_keypoints"]
+        near = np.zeros(len(y), dtype=bool)
+        for w in (f["warp_left"], f["warp_right"]):
+            wx = np.interp(y[:, 2], w[:, 2], w[:, 0])
+            wy = np.interp(y[:, 2], w[:, 2], w[:, 1])
+            near |= np.hypot(y[:, 0] - wx, y[:, 1] - wy) < 3e-3
+        return float(y[near, 2].max()) if near.any() else None
 
     def _act(self, obs: np.ndarray, i: int, episode_start: bool) -> np.ndarray:
         env = self.env
@@ -203,6 +221,7 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
 
     knot = "asymmetric"
     spread = 0.5e-3  # a wide-open spreader pushes the right warp into the right tail's outer gap
+    lower_to_knot = True
 
     def plan(self) -> list[Phase]:
         w = self.cfg.weaver

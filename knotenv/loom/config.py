@@ -84,7 +84,9 @@ class SleyConfig:
     swing_accel: float = F(150.0, 1.0, 5000.0, "swing acceleration limit, rad/s²")
     weft_radius: float = F(0.4e-3, 0.1e-3, 3e-3, "radius of the beaten weft (both picks of a row together), m")
     weft_friction: float = F(0.3, 0.0, 2.0, "friction of the weft on each warp it crosses while beaten down")
-    weft_mass: float = F(0.02, 1e-4, 1.0, "crutch: mass of the beaten weft line, kg (heavier than real for stiff contact)")
+    weft_mass: float = F(
+        0.02, 1e-4, 1.0, "crutch: mass of the beaten weft line, kg (heavier than real for stiff contact)"
+    )
     tolerance: float = F(2e-4, 1e-6, 5e-3, "the weft counts as at the fell within this, m")
 
 
@@ -107,7 +109,9 @@ class PilePrepConfig:
     knife_stroke: float = F(6e-3, 5e-4, 0.05, "knife travel between its end stops (open, closed over the tube), m")
     knife_mass: float = F(0.02, 1e-3, 1.0, "knife mass, kg")
     knife_force: float = F(20.0, 0.1, 500.0, "knife cylinder force (it drives the knife onto its end stop), N")
-    knife_speed: float = F(0.3, 0.005, 5.0, "knife speed with the full force and no load (sets the cylinder's damping), m/s")
+    knife_speed: float = F(
+        0.3, 0.005, 5.0, "knife speed with the full force and no load (sets the cylinder's damping), m/s"
+    )
     cut_force: float = F(3.0, 0.0, 200.0, "resistance of the pile while cut, N (acts as sliding friction)")
     tolerance: float = F(2e-4, 1e-6, 5e-3, "box and knife count as in place within this, m")
 
@@ -128,7 +132,9 @@ class ArmConfig:
 class CutterConfig:
     """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2)."""
 
-    every_rows: int = F(2, 1, 100, "cut the pile after every this many rows (thesis: each two rows); also after the last")
+    every_rows: int = F(
+        2, 1, 100, "cut the pile after every this many rows (thesis: each two rows); also after the last"
+    )
     mass: float = F(0.3, 0.01, 10.0, "cutter carriage mass, kg")
     speed: float = F(0.4, 0.01, 5.0, "cutter speed limit, m/s")
     accel: float = F(6.0, 0.1, 100.0, "cutter acceleration limit, m/s²")
@@ -140,8 +146,9 @@ class CutterConfig:
 @dataclass
 class PatternConfig:
     palette_size: int = F(6, 1, 32, "colour tubes in the pile preparation (max colours in one pattern)")
-    fit: str = F("sample", doc="how a built-in motif becomes R×K: nearest-neighbour sample or tile",
-                 choices=("sample", "tile"))
+    fit: str = F(
+        "sample", doc="how a built-in motif becomes R×K: nearest-neighbour sample or tile", choices=("sample", "tile")
+    )
 
 
 @dataclass
@@ -160,7 +167,9 @@ class LoomSimConfig:
     coupling_hz: float = F(60.0, 1.0, 400.0, "bandwidth of the Geneva pin–slot coupling servo, Hz")
     settle_rate: float = F(20.0, 0.1, 1e4, "a joint has settled when |velocity| < tolerance × this (1/s)")
     phase_timeout: float = F(5.0, 0.1, 120.0, "a phase that has not reached its goal after this is a fault, s")
-    count_pull_test: bool = F(False, doc="count the knot env's pull test (a verification, not a loom motion) in loom time")
+    count_pull_test: bool = F(
+        False, doc="count the knot env's pull test (a verification, not a loom motion) in loom time"
+    )
 
 
 @dataclass

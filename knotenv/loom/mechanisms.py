@@ -55,10 +55,19 @@ ARM_Z0 = 0.02  # m: arm carriage height above the fell at working height (for sh
 DRIVER_ARMATURE = 5e-6  # kg·m²: Geneva driver motor and gearbox inertia
 STOP_TIMECONST = 1e-3  # s: end stops and joint limits (>= 2 timesteps)
 GENEVA_CRANK = 0.006  # m: Geneva driver pin radius (the wheel radius follows from the slot count)
-COLORS = {"warp": (0.93, 0.9, 0.82, 1), "mech": (0.55, 0.6, 0.68, 1), "heddle": (0.35, 0.5, 0.7, 1),
-          "carrier": (0.8, 0.55, 0.2, 1), "wheel": (0.2, 0.2, 0.2, 1), "sley": (0.3, 0.6, 0.4, 1),
-          "weft": (0.85, 0.8, 0.7, 1), "fell": (0.45, 0.35, 0.25, 1), "pile": (0.6, 0.3, 0.7, 1),
-          "knife": (0.75, 0.75, 0.8, 1), "cutter": (0.7, 0.2, 0.2, 1)}
+COLORS = {
+    "warp": (0.93, 0.9, 0.82, 1),
+    "mech": (0.55, 0.6, 0.68, 1),
+    "heddle": (0.35, 0.5, 0.7, 1),
+    "carrier": (0.8, 0.55, 0.2, 1),
+    "wheel": (0.2, 0.2, 0.2, 1),
+    "sley": (0.3, 0.6, 0.4, 1),
+    "weft": (0.85, 0.8, 0.7, 1),
+    "fell": (0.45, 0.35, 0.25, 1),
+    "pile": (0.6, 0.3, 0.7, 1),
+    "knife": (0.75, 0.75, 0.8, 1),
+    "cutter": (0.7, 0.2, 0.2, 1),
+}
 
 
 class MechanismFault(RuntimeError):
@@ -217,13 +226,24 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
     for side, sy in (("front", -1), ("back", 1)):
         b = platforms[side] = w.add_body(name=f"heddle/{side}_b", pos=[0, 0, lf.heddle_z], gravcomp=1)
         _servo_joint(b, f"heddle/{side}", SLIDE, [0, 1, 0], damping=0.5)
-        b.add_geom(type=BOX, pos=[0, sy * 0.006, sy * 0.004], size=[span, 0.002, 0.003], mass=h.platform_mass,
-                   rgba=COLORS["heddle"])
-        b.add_geom(type=BOX, pos=[-span + 0.005, sy * 0.006, sy * 0.004 + 0.004], size=[0.01, 0.002, 0.001],
-                   mass=1e-3, rgba=COLORS["mech"])  # rack teeth (for show)
+        b.add_geom(
+            type=BOX,
+            pos=[0, sy * 0.006, sy * 0.004],
+            size=[span, 0.002, 0.003],
+            mass=h.platform_mass,
+            rgba=COLORS["heddle"],
+        )
+        b.add_geom(
+            type=BOX,
+            pos=[-span + 0.005, sy * 0.006, sy * 0.004 + 0.004],
+            size=[0.01, 0.002, 0.001],
+            mass=1e-3,
+            rgba=COLORS["mech"],
+        )  # rack teeth (for show)
         # The rack follows the pinion: front = -r·θ, back = +r·θ (opposite directions, §6.2.1).
-        eq = spec.add_equality(name=f"heddle/rack_{side}", type=mujoco.mjtEq.mjEQ_JOINT, name1=f"heddle/{side}",
-                               name2="heddle/pinion")
+        eq = spec.add_equality(
+            name=f"heddle/rack_{side}", type=mujoco.mjtEq.mjEQ_JOINT, name1=f"heddle/{side}", name2="heddle/pinion"
+        )
         eq.data[0:5] = [0, sy * r, 0, 0, 0]
         eq.solref = [2 * lc.sim.timestep, 1.0]  # stiff gear mesh
         eq.solimp = [0.99, 0.9999, 1e-4, 0.5, 2.0]
@@ -234,8 +254,15 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
         w.add_site(name=f"warp/w{j}_beam", pos=[x, 0, lf.beam_z], size=[2e-4, 0, 0])
         pb = platforms[side]
         pb.add_site(name=f"warp/w{j}_eye", pos=[x, 0, 0], size=[3e-4, 0, 0])
-        pb.add_geom(type=BOX, pos=[x, sy * 0.003, sy * 0.002], size=[1e-4, 0.003, 1e-4], mass=1e-5,
-                    rgba=COLORS["mech"], contype=0, conaffinity=0)  # heddle wire (for show)
+        pb.add_geom(
+            type=BOX,
+            pos=[x, sy * 0.003, sy * 0.002],
+            size=[1e-4, 0.003, 1e-4],
+            mass=1e-5,
+            rgba=COLORS["mech"],
+            contype=0,
+            conaffinity=0,
+        )  # heddle wire (for show)
         t = spec.add_tendon(name=f"warp/w{j}", rgba=COLORS["warp"], width=4e-4)
         for s in ("fell", "eye", "beam"):
             t.wrap_site(f"warp/w{j}_{s}")
@@ -254,14 +281,24 @@ def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     lim = g.carrier_park + 0.05
     _servo_joint(b, "weft/carrier", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=rr)
     b.add_geom(type=BOX, size=[0.012, 0.004, 0.003], mass=wc.carrier_mass, rgba=COLORS["carrier"])
-    b.add_geom(type=CYL, fromto=[0, 0, 0.003, 0, 0, 0.007], size=[0.002, 0, 0], mass=1e-3,
-               rgba=COLORS["weft"])  # weft holder
+    b.add_geom(
+        type=CYL, fromto=[0, 0, 0.003, 0, 0, 0.007], size=[0.002, 0, 0], mass=1e-3, rgba=COLORS["weft"]
+    )  # weft holder
     # Conical wheels (Fig. 6.10a: conical so they ride on the inclined warps), geometry for show.
     length = 0.004
     _frustum_mesh(spec, "weft/cone", wc.wheel_radius, 0.6 * wc.wheel_radius, length)
     for k, (x, y) in enumerate(((-0.009, -0.006), (0.009, -0.006), (-0.009, 0.006), (0.009, 0.006))):
-        b.add_geom(name=f"weft/wheel{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="weft/cone", pos=[x, y, 0],
-                   euler=[math.pi / 2 if y < 0 else -math.pi / 2, 0, 0], mass=5e-3, rgba=COLORS["wheel"], contype=0, conaffinity=0)
+        b.add_geom(
+            name=f"weft/wheel{k}",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname="weft/cone",
+            pos=[x, y, 0],
+            euler=[math.pi / 2 if y < 0 else -math.pi / 2, 0, 0],
+            mass=5e-3,
+            rgba=COLORS["wheel"],
+            contype=0,
+            conaffinity=0,
+        )
     _motor(spec, "weft/carrier", wc.force)
 
 
@@ -271,23 +308,53 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     park = wc.insertion_z + s.weft_radius + PARK_CLEAR
     press = w.add_body(name="sley/press_b", pos=[0, 0, COMB_H], gravcomp=1)
     _servo_joint(press, "sley/press", SLIDE, [0, 0, 1], rng=(-0.01, park + 0.02), damping=0.5)
-    press.add_geom(type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.mass,
-                   rgba=COLORS["sley"])
+    press.add_geom(
+        type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.mass, rgba=COLORS["sley"]
+    )
     comb = press.add_body(name="sley/comb_b", gravcomp=1)
     _servo_joint(comb, "sley/swing", HINGE, [1, 0, 0], rng=(-0.1, s.swing_angle + 0.2), damping=1e-3)
-    cg = comb.add_geom(name="sley/comb", type=BOX, pos=[0, 0, -COMB_H / 2],
-                       size=[g.half_width + 0.005, 0.0006, COMB_H / 2], mass=0.2 * s.mass, rgba=COLORS["sley"],
-                       solref=[0.002, 1.0], friction=[0.3, 0.005, 1e-4])
+    cg = comb.add_geom(
+        name="sley/comb",
+        type=BOX,
+        pos=[0, 0, -COMB_H / 2],
+        size=[g.half_width + 0.005, 0.0006, COMB_H / 2],
+        mass=0.2 * s.mass,
+        rgba=COLORS["sley"],
+        solref=[0.002, 1.0],
+        friction=[0.3, 0.005, 1e-4],
+    )
     cg.contype, cg.conaffinity = 1, 0
     drag = s.weft_friction * load_per_warp * g.n_warps
     weft = w.add_body(name="sley/weft_b", pos=[0, 0, 0])
-    _servo_joint(weft, "sley/weft", SLIDE, [0, 0, 1], rng=(s.weft_radius, wc.insertion_z + 0.005), damping=0.05,
-                 frictionloss=drag)
-    wg = weft.add_geom(name="sley/weft", type=CAP, fromto=[-g.half_width - 0.004, 0, 0, g.half_width + 0.004, 0, 0],
-                       size=[s.weft_radius, 0, 0], mass=s.weft_mass, rgba=COLORS["weft"], solref=[0.002, 1.0])
+    _servo_joint(
+        weft,
+        "sley/weft",
+        SLIDE,
+        [0, 0, 1],
+        rng=(s.weft_radius, wc.insertion_z + 0.005),
+        damping=0.05,
+        frictionloss=drag,
+    )
+    wg = weft.add_geom(
+        name="sley/weft",
+        type=CAP,
+        fromto=[-g.half_width - 0.004, 0, 0, g.half_width + 0.004, 0, 0],
+        size=[s.weft_radius, 0, 0],
+        mass=s.weft_mass,
+        rgba=COLORS["weft"],
+        solref=[0.002, 1.0],
+    )
     wg.contype, wg.conaffinity = 0, 1
-    w.add_geom(name="fell", type=BOX, pos=[0, 0, -0.005], size=[g.half_width + 0.01, 0.006, 0.005], mass=0,
-               rgba=COLORS["fell"], contype=0, conaffinity=0)
+    w.add_geom(
+        name="fell",
+        type=BOX,
+        pos=[0, 0, -0.005],
+        size=[g.half_width + 0.01, 0.006, 0.005],
+        mass=0,
+        rgba=COLORS["fell"],
+        contype=0,
+        conaffinity=0,
+    )
     _motor(spec, "sley/press", s.force)
     _motor(spec, "sley/swing", s.force * COMB_H)
 
@@ -305,29 +372,53 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     _servo_joint(box, "pile/box", SLIDE, [1, 0, 0], rng=(-p.tube_pitch, palette_size * p.tube_pitch), damping=0.2)
     for i in range(palette_size):
         x = -i * p.tube_pitch
-        box.add_geom(type=CYL, fromto=[x, 0, 0, x, 0, 0.016], size=[0.003, 0, 0], mass=p.box_mass / palette_size,
-                     rgba=COLORS["pile"])
+        box.add_geom(
+            type=CYL,
+            fromto=[x, 0, 0, x, 0, 0.016],
+            size=[0.003, 0, 0],
+            mass=p.box_mass / palette_size,
+            rgba=COLORS["pile"],
+        )
     drv = bz.add_body(name="pile/driver_b", pos=[0.02, 0.0, 0.01], gravcomp=1)
     jd = _servo_joint(drv, "pile/driver", HINGE, [0, 1, 0], damping=1e-4)
     jd.armature = DRIVER_ARMATURE  # motor and gear inertia
-    drv.add_geom(type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005,
-                 rgba=COLORS["mech"])
-    drv.add_geom(type=CYL, fromto=[GENEVA_CRANK, -0.003, 0, GENEVA_CRANK, 0.001, 0], size=[0.0006, 0, 0], mass=1e-4,
-                 rgba=COLORS["knife"])  # drive pin
-    whl = bz.add_body(name="pile/wheel_b", pos=[0.02 + GENEVA_CRANK / math.sin(math.pi / p.handlings), 0.0, 0.01],
-                      gravcomp=1)
+    drv.add_geom(
+        type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005, rgba=COLORS["mech"]
+    )
+    drv.add_geom(
+        type=CYL,
+        fromto=[GENEVA_CRANK, -0.003, 0, GENEVA_CRANK, 0.001, 0],
+        size=[0.0006, 0, 0],
+        mass=1e-4,
+        rgba=COLORS["knife"],
+    )  # drive pin
+    whl = bz.add_body(
+        name="pile/wheel_b", pos=[0.02 + GENEVA_CRANK / math.sin(math.pi / p.handlings), 0.0, 0.01], gravcomp=1
+    )
     jw = _servo_joint(whl, "pile/wheel", HINGE, [0, 1, 0], damping=1e-5)
     jw.armature = p.wheel_inertia  # the handler with its piles
     r_w = GENEVA_CRANK / math.tan(math.pi / p.handlings)
     whl.add_geom(type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[r_w, 0, 0], mass=0.005, rgba=COLORS["pile"])
     for k in range(p.handlings):
         ang = 2 * math.pi * k / p.handlings
-        whl.add_geom(type=BOX, pos=[0.8 * r_w * math.cos(ang), -0.0012, 0.8 * r_w * math.sin(ang)],
-                     size=[0.0008, 0.0002, 0.0008], mass=1e-5, rgba=COLORS["mech"])  # handlings (for show)
+        whl.add_geom(
+            type=BOX,
+            pos=[0.8 * r_w * math.cos(ang), -0.0012, 0.8 * r_w * math.sin(ang)],
+            size=[0.0008, 0.0002, 0.0008],
+            mass=1e-5,
+            rgba=COLORS["mech"],
+        )  # handlings (for show)
     kn = bz.add_body(name="pile/knife_b", pos=[0, -0.012, 0.03], gravcomp=1)
     # A force cylinder between two end stops; its damping sets the free speed (knife_speed).
-    _servo_joint(kn, "pile/knife", SLIDE, [0, 0, -1], rng=(0.0, p.knife_stroke), damping=p.knife_force / p.knife_speed,
-                 frictionloss=p.cut_force)
+    _servo_joint(
+        kn,
+        "pile/knife",
+        SLIDE,
+        [0, 0, -1],
+        rng=(0.0, p.knife_stroke),
+        damping=p.knife_force / p.knife_speed,
+        frictionloss=p.cut_force,
+    )
     kn.add_geom(type=BOX, size=[0.006, 0.0003, 0.002], mass=p.knife_mass, rgba=COLORS["knife"])
     _motor(spec, "arm/x", a.force)
     _motor(spec, "arm/z", a.force)
@@ -344,8 +435,9 @@ def add_pile_cutter(spec, lc: LoomConfig, g: Geometry, knots: int):
     c = lc.cutter
     b = spec.worldbody.add_body(name="cutter/blade_b", pos=[0, -0.008, 0.008], gravcomp=1)
     lim = g.cutter_park + 0.05
-    _servo_joint(b, "cutter/blade", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1,
-                 frictionloss=c.cut_force_per_knot * knots)
+    _servo_joint(
+        b, "cutter/blade", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=c.cut_force_per_knot * knots
+    )
     b.add_geom(type=BOX, size=[0.004, 0.004, 0.0005], mass=c.mass, rgba=COLORS["cutter"])
     _motor(spec, "cutter/blade", c.force)
 
@@ -427,8 +519,19 @@ class LoomMechanisms:
         self.servos: list[Servo] = []
         for name, (lim, vmax, amax, tol) in spec.items():
             j = m.joint(name).id
-            self.servos.append(Servo(name, int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]), m.actuator(name).id,
-                                     inertia[name], lim, vmax, amax, tol))
+            self.servos.append(
+                Servo(
+                    name,
+                    int(m.jnt_qposadr[j]),
+                    int(m.jnt_dofadr[j]),
+                    m.actuator(name).id,
+                    inertia[name],
+                    lim,
+                    vmax,
+                    amax,
+                    tol,
+                )
+            )
         self.index = {sv.name: i for i, sv in enumerate(self.servos)}
         n = len(self.servos)
         w = np.full(n, 2 * math.pi * lc.sim.servo_hz)
@@ -456,8 +559,14 @@ class LoomMechanisms:
         """Heddle neutral, carrier and cutter parked left, sley up and swung out, weft on the fell, arm at pair 0."""
         m, d, g, lc = self.model, self.data, self.geo, self.lc
         mujoco.mj_resetData(m, d)
-        home = {"weft/carrier": -g.carrier_park, "cutter/blade": -g.cutter_park, "sley/swing": lc.sley.swing_angle,
-                "sley/press": self.press_park, "arm/x": g.pair_x(0), "pile/box": 0.5 * lc.pile.tube_pitch}
+        home = {
+            "weft/carrier": -g.carrier_park,
+            "cutter/blade": -g.cutter_park,
+            "sley/swing": lc.sley.swing_angle,
+            "sley/press": self.press_park,
+            "arm/x": g.pair_x(0),
+            "pile/box": 0.5 * lc.pile.tube_pitch,
+        }
         self.ref = np.zeros(len(self.servos))
         for name, v in home.items():
             self.ref[self.index[name]] = v
@@ -509,8 +618,15 @@ class LoomMechanisms:
         d.ctrl[self.acts] = self.ref + ff / self.kp
         d.ctrl[self.knife_act] = self.knife_cmd
 
-    def move(self, mechanism: str, phase: str, goals: dict[str, float], until: Callable[[], bool] | None = None,
-             settle: tuple[str, ...] | None = None, trace: tuple[str, ...] = ()) -> float:
+    def move(
+        self,
+        mechanism: str,
+        phase: str,
+        goals: dict[str, float],
+        until: Callable[[], bool] | None = None,
+        settle: tuple[str, ...] | None = None,
+        trace: tuple[str, ...] = (),
+    ) -> float:
         """Drive ``goals`` (servo → target) along trapezoidal profiles until reached; return the sim time taken.
 
         ``settle``: the servos that must settle at their goal (default all of ``goals``);
@@ -522,8 +638,10 @@ class LoomMechanisms:
         goals = dict(goals)
         knife_goal = goals.pop("pile/knife", None)
         idx = [self.index[k] for k in goals]
-        profiles = [Trapezoid(float(self.ref[i]), float(v), self.servos[i].vmax, self.servos[i].amax)
-                    for i, v in zip(idx, goals.values(), strict=True)]
+        profiles = [
+            Trapezoid(float(self.ref[i]), float(v), self.servos[i].vmax, self.servos[i].amax)
+            for i, v in zip(idx, goals.values(), strict=True)
+        ]
         self.integ[idx] = 0.0
         must = [self.index[k] for k in (goals if settle is None else settle)]
         if "pile/driver" in goals:
@@ -552,12 +670,15 @@ class LoomMechanisms:
             if t >= t_end and self._settled(must, goal_of, rate) and all(c() for c in conds):
                 break
             if t > t_end + timeout:
-                state = ", ".join(f"{self.servos[i].name}={d.qpos[self.qadr[i]]:.5g} "
-                                  f"(goal {goal_of.get(i, self.ref[i]):.5g})" for i in must)
+                state = ", ".join(
+                    f"{self.servos[i].name}={d.qpos[self.qadr[i]]:.5g} (goal {goal_of.get(i, self.ref[i]):.5g})"
+                    for i in must
+                )
                 if knife_goal is not None:
                     state += f", pile/knife={self.q('pile/knife'):.5g} (goal {knife_goal:.5g})"
-                raise MechanismFault(f"{mechanism}: {phase} did not reach its goal within "
-                                     f"sim.phase_timeout={timeout} s ({state})")
+                raise MechanismFault(
+                    f"{mechanism}: {phase} did not reach its goal within sim.phase_timeout={timeout} s ({state})"
+                )
         for i, v in goal_of.items():  # hold the goal from now on
             self.ref[i], self.refd[i], self.refdd[i] = v, 0.0, 0.0
         if names:
@@ -592,8 +713,13 @@ class LoomMechanisms:
         def platforms_there() -> bool:  # the shed itself (platform positions), not just the motor angle
             return abs(self.q("heddle/front") + y) <= tol and abs(self.q("heddle/back") - y) <= tol
 
-        dur = self.move("heddle", phase, {"heddle/pinion": y / r}, until=platforms_there,
-                        trace=("heddle/front", "heddle/back") if trace else ())
+        dur = self.move(
+            "heddle",
+            phase,
+            {"heddle/pinion": y / r},
+            until=platforms_there,
+            trace=("heddle/front", "heddle/back") if trace else (),
+        )
         if sense != 0:
             # What the warps push on the platforms at full shed, per warp (App. A: 2·T·cos(working angle)).
             d, m = self.data, self.model
@@ -620,8 +746,14 @@ class LoomMechanisms:
         s = self.lc.sley
         t = self.move("sley", "swing in", {"sley/swing": 0.0})
         target = 2 * s.weft_radius - s.overtravel  # comb edge below the top of the weft lying on the fell
-        t += self.move("sley", "beat-up", {"sley/press": target}, until=self.weft_at_fell, settle=(),
-                       trace=("sley/press", "sley/weft") if trace else ())
+        t += self.move(
+            "sley",
+            "beat-up",
+            {"sley/press": target},
+            until=self.weft_at_fell,
+            settle=(),
+            trace=("sley/press", "sley/weft") if trace else (),
+        )
         self.loads["beat_force"] = abs(self.actuator_force("sley/press"))
         t += self.move("sley", "lift", {"sley/press": self.press_park})
         t += self.move("sley", "swing out", {"sley/swing": s.swing_angle})
@@ -655,8 +787,9 @@ class LoomMechanisms:
         times["knife"] += self.move("knife", "open", {"pile/knife": 0.0})
         times["colour"] += self.move("colour", "unalign", {"pile/box": (color + 0.5) * p.tube_pitch})
         for _ in range(p.indexes_per_knot - 1):
-            times["geneva"] += self.move("geneva", "index (present pile)",
-                                         {"pile/driver": self.ref[self._driver] + step})
+            times["geneva"] += self.move(
+                "geneva", "index (present pile)", {"pile/driver": self.ref[self._driver] + step}
+            )
         return times, (cut_color if aligned else -1)
 
     def cut_pile(self, trace: bool = False) -> float:

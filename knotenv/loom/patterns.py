@@ -202,8 +202,9 @@ def _overlap(n_out: int, n_in: int) -> np.ndarray:
     return np.clip(hi - lo, 0.0, None) * n_out
 
 
-def resample(grid: np.ndarray, rows: int, knots: int, fit: str = "sample", ground: int | None = 0,
-             ground_weight: float = 0.5) -> np.ndarray:
+def resample(
+    grid: np.ndarray, rows: int, knots: int, fit: str = "sample", ground: int | None = 0, ground_weight: float = 0.5
+) -> np.ndarray:
     """A motif grid as ``rows × knots`` by area sampling or by tiling (see module doc).
 
     ``sample``: the motif is stretched over the patch and each knot takes the colour
@@ -314,7 +315,7 @@ def from_image(img: Image.Image, name: str = "image") -> Pattern:
             c = tuple(int(v) for v in rgb[r, k])
             if c not in index:
                 index[c] = len(palette)
-                palette.append("#%02x%02x%02x" % c)
+                palette.append("#{:02x}{:02x}{:02x}".format(*c))
             grid[r, k] = index[c]
     return Pattern(grid, palette, name)
 
@@ -348,8 +349,13 @@ def save_png(p: Pattern, path: str | Path) -> Path:
     return atomic_write(path, lambda tmp: to_image(p).save(tmp, format="PNG"))
 
 
-def load_pattern(spec: str | Path | Pattern, rows: int | None = None, knots: int | None = None,
-                 fit: str = "sample", palette: list[str] | None = None) -> Pattern:
+def load_pattern(
+    spec: str | Path | Pattern,
+    rows: int | None = None,
+    knots: int | None = None,
+    fit: str = "sample",
+    palette: list[str] | None = None,
+) -> Pattern:
     """A pattern from a built-in name, a ``.txt`` grid, a ``.png`` or a :class:`Pattern`.
 
     ``rows``/``knots`` size a built-in motif (default 4 × 6); a file or a given
@@ -381,8 +387,10 @@ def load_pattern(spec: str | Path | Pattern, rows: int | None = None, knots: int
     if not (isinstance(spec, str) and spec in MOTIFS):
         for what, want, have in (("rows", rows, p.rows), ("knots", knots, p.knots)):
             if want is not None and want != have:
-                raise PatternError(f"pattern {p.name!r} has {have} {what} but {what}={want} was asked; "
-                                   f"leave {what} unset or give {have}")
+                raise PatternError(
+                    f"pattern {p.name!r} has {have} {what} but {what}={want} was asked; "
+                    f"leave {what} unset or give {have}"
+                )
     if palette is not None:
         pal = [DYES.get(c, c) for c in palette]
         if len(pal) < len(p.palette):
@@ -414,16 +422,19 @@ def render_carpet(grid, target: Pattern, cell: int = 24, gap: int = 24) -> Image
         for k in range(knots):
             y = y0 + r * cell
             tx = x_target + k * cell
-            d.rectangle([tx, y, tx + cell - 1, y + cell - 1], fill=target.rgb(int(target.grid[r, k])),
-                        outline=(120, 120, 120))
+            d.rectangle(
+                [tx, y, tx + cell - 1, y + cell - 1], fill=target.rgb(int(target.grid[r, k])), outline=(120, 120, 120)
+            )
             wx = x_woven + k * cell
             c = grid[r][k]
             box = [wx, y, wx + cell - 1, y + cell - 1]
             if c is None:
                 d.rectangle(box, fill=(225, 225, 225), outline=(120, 120, 120))
                 for s in range(0, 2 * cell, 6):
-                    d.line([wx + max(0, s - cell), y + min(s, cell - 1), wx + min(s, cell - 1), y + max(0, s - cell)],
-                           fill=(190, 190, 190))
+                    d.line(
+                        [wx + max(0, s - cell), y + min(s, cell - 1), wx + min(s, cell - 1), y + max(0, s - cell)],
+                        fill=(190, 190, 190),
+                    )
                 continue
             col = c.get("color")
             fill = target.rgb(int(col)) if col is not None and 0 <= int(col) < len(target.palette) else (128, 128, 128)
@@ -469,4 +480,3 @@ __all__ = [
     "to_image",
     "to_text",
 ]
-

@@ -55,11 +55,20 @@ CONTEXT_FIELDS = ("row", "column", "target_color")
 class LoomCycleEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, knot_env_id: str = "knotenv/SymmetricKnot-v0", pattern: str | Pattern = "star",
-                 rows: int | None = None, knots: int | None = None, palette: list[str] | None = None,
-                 randomize: int = 0, fidelity: str = "standard", config: Any = None,
-                 loom_config: str | dict | LoomConfig | None = None, obs_mode: str = "full",
-                 render_mode: str | None = None):
+    def __init__(
+        self,
+        knot_env_id: str = "knotenv/SymmetricKnot-v0",
+        pattern: str | Pattern = "star",
+        rows: int | None = None,
+        knots: int | None = None,
+        palette: list[str] | None = None,
+        randomize: int = 0,
+        fidelity: str = "standard",
+        config: Any = None,
+        loom_config: str | dict | LoomConfig | None = None,
+        obs_mode: str = "full",
+        render_mode: str | None = None,
+    ):
         if obs_mode not in ("full", "knot"):
             raise ValueError(f"obs_mode={obs_mode!r} is not allowed; choose 'full' or 'knot'")
         self.lc: LoomConfig = make_loom_config(loom_config)
@@ -68,21 +77,27 @@ class LoomCycleEnv(gym.Env):
         self.pattern.check_fits(self.lc.pattern.palette_size, (lf.warps - 2 * lf.selvedge_warps) // 2)
         self.obs_mode = obs_mode
         self.render_mode = render_mode
-        self.knot_env = gym.make(knot_env_id, randomize=randomize, fidelity=fidelity, config=config,
-                                 render_mode=render_mode)
+        self.knot_env = gym.make(
+            knot_env_id, randomize=randomize, fidelity=fidelity, config=config, render_mode=render_mode
+        )
         inner = self.knot_env.unwrapped
         kcfg = getattr(inner, "base_cfg", inner.cfg)
-        self.mech = LoomMechanisms(self.lc, self.pattern.knots, kcfg.warp.pitch, kcfg.warp.tension,
-                                   self.lc.pattern.palette_size)
+        self.mech = LoomMechanisms(
+            self.lc, self.pattern.knots, kcfg.warp.pitch, kcfg.warp.tension, self.lc.pattern.palette_size
+        )
         self.action_space = self.knot_env.action_space
         n_knot = int(np.prod(self.knot_env.observation_space.shape))
         r, k = self.pattern.rows, self.pattern.knots
-        self.context_layout = {"row": slice(n_knot, n_knot + 1), "column": slice(n_knot + 1, n_knot + 2),
-                               "target_color": slice(n_knot + 2, n_knot + 3),
-                               "carpet": slice(n_knot + 3, n_knot + 3 + r * k)}
+        self.context_layout = {
+            "row": slice(n_knot, n_knot + 1),
+            "column": slice(n_knot + 1, n_knot + 2),
+            "target_color": slice(n_knot + 2, n_knot + 3),
+            "carpet": slice(n_knot + 3, n_knot + 3 + r * k),
+        }
         n = n_knot if obs_mode == "knot" else n_knot + 3 + r * k
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
         self._done = True
+        self._target_rgb = [[self.pattern.palette[int(v)] for v in row] for row in self.pattern.grid]
         self._init_state()
 
     # ------------------------------------------------------------------ delegation to the knot env
@@ -172,7 +187,8 @@ class LoomCycleEnv(gym.Env):
             s = self.summary()
             info["is_success"] = s["pattern_fidelity"] >= 1.0
             info["failure_reason"] = self._fault or (
-                None if info["is_success"] else f"pattern: {s['knots_ok']} of {s['knots_total']} knots right")
+                None if info["is_success"] else f"pattern: {s['knots_ok']} of {s['knots_total']} knots right"
+            )
             info["summary"] = s
         return self._obs(obs_k), float(sum(terms.values())), terminated, truncated, info
 
@@ -222,10 +238,20 @@ class LoomCycleEnv(gym.Env):
         t_knot = float(info_k["sim_time"]) - pull
         self.times["knot"] += t_knot
         self.times["pull_test"] += pull
-        cell = {"class": info_k.get("knot_class"), "color": int(self._yarn_color),
-                "target_color": int(self.pattern.grid[self.row, self.col]), "holds": info_k.get("knot_holds"),
-                "time": t_knot, "verified": bool(info_k.get("is_success", False)),
-                "failure_reason": info_k.get("failure_reason"), "finished_at": self.loom_time}
+        color, target = int(self._yarn_color), int(self.pattern.grid[self.row, self.col])
+        pal = self.pattern.palette
+        cell = {
+            "class": info_k.get("knot_class"),
+            "color": color,
+            "target_color": target,
+            "rgb": pal[color] if 0 <= color < len(pal) else None,
+            "target_rgb": pal[target],
+            "holds": info_k.get("knot_holds"),
+            "time": t_knot,
+            "verified": bool(info_k.get("is_success", False)),
+            "failure_reason": info_k.get("failure_reason"),
+            "finished_at": self.loom_time,
+        }
         self.carpet[self.row][self.col] = cell
         return cell
 
@@ -257,8 +283,9 @@ class LoomCycleEnv(gym.Env):
     def decode_context(self, obs: np.ndarray) -> dict[str, Any]:
         """Loom context fields of a full observation (row, column, target colour, carpet grid)."""
         o = np.asarray(obs)
-        out: dict[str, Any] = {k: int(round(float(o[..., s][..., 0]))) for k, s in self.context_layout.items()
-                               if k in CONTEXT_FIELDS}
+        out: dict[str, Any] = {
+            k: int(round(float(o[..., s][..., 0]))) for k, s in self.context_layout.items() if k in CONTEXT_FIELDS
+        }
         out["carpet"] = o[..., self.context_layout["carpet"]].reshape(self.pattern.rows, self.pattern.knots)
         return out
 
@@ -272,10 +299,19 @@ class LoomCycleEnv(gym.Env):
         info = {k: v for k, v in info_k.items() if k not in ("reward_terms", "failure_reason", "is_success")}
         info["is_success"] = False
         info["carpet"] = [list(r) for r in self.carpet]
-        loom = {"row": self.row, "column": self.col, "target_color": int(self.pattern.grid[self.row, self.col]),
-                "yarn_color": self._yarn_color, "phase": "fault" if self._fault else ("done" if self._done else "knot"),
-                "loom_time": self.loom_time, "times": dict(self.times), "row_times": list(self.row_times),
-                "mechanism_phases": self._new_phases, "fault": self._fault}
+        info["target_pattern"] = self._target_rgb
+        loom = {
+            "row": self.row,
+            "column": self.col,
+            "target_color": int(self.pattern.grid[self.row, self.col]),
+            "yarn_color": self._yarn_color,
+            "phase": "fault" if self._fault else ("done" if self._done else "knot"),
+            "loom_time": self.loom_time,
+            "times": dict(self.times),
+            "row_times": list(self.row_times),
+            "mechanism_phases": self._new_phases,
+            "fault": self._fault,
+        }
         if self.obs_mode == "knot":
             loom["context"] = self.context()
         info["loom"] = loom

@@ -78,6 +78,7 @@ class PPOSection:
     ent_coef: float = F(0.0, 0.0, 1.0)
     vf_coef: float = F(0.5, 0.0, 100.0)
     max_grad_norm: float = F(0.5, 0.0, 1000.0)
+    target_kl: float = F(0.0, 0.0, 10.0, "stop an update's epochs early above this KL; 0 = off")
     log_std_init: float = F(0.0, -10.0, 2.0, "initial log std of the Gaussian policy")
     use_sde: bool = F(False, doc="state-dependent (smooth) exploration noise")
     net_arch: tuple = F((64, 64), doc="hidden layer sizes of the policy and value MLPs")

@@ -58,6 +58,7 @@ def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
             ent_coef=p.ent_coef,
             vf_coef=p.vf_coef,
             max_grad_norm=p.max_grad_norm,
+            target_kl=p.target_kl or None,
             use_sde=p.use_sde,
             policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init},
             **common,
