@@ -52,7 +52,7 @@ class ScriptedKnotPolicy:
     """Phase machine over SI actuator targets; subclasses give the phases."""
 
     knot = "symmetric"
-    track_knot_y = ("spreader_out", "push_down", "release", "retract")
+    track_knot_y = ("push_down", "release", "retract")
     lower_to_knot = False  # lower the comb only down to just above the observed knot
 
     def __init__(self, env):
@@ -113,7 +113,7 @@ class ScriptedKnotPolicy:
                 t["arm_z"] = float(np.clip(comb, targets["arm_z"], 0.0))
         if phase.name in self.track_knot_y:
             # the tightened knot drags the warps forward: keep the comb over where the knot is
-            t["arm_y"] = 0.5 * (wl[:, 1].min() + wr[:, 1].min())
+            t["arm_y"] = float(np.clip(0.5 * (wl[:, 1].min() + wr[:, 1].min()), -1.5e-3, 1.5e-3))
         if phase.name in ("pile_reach", "pile_grasp"):
             ends = f["yarn_keypoints"][[0, -1]]
             arm_y = targets.get("arm_y", 0.0)

@@ -129,8 +129,16 @@ def trained_run(tmp_path_factory):
 
 def test_run_folder_contents(trained_run):
     run = trained_run
-    for name in ("config.yaml", "model.zip", "vecnormalize.pkl", "policy_meta.json", "eval.json",
-                 "learning_curve.png", "run.json", "eval/evaluations.npz"):
+    for name in (
+        "config.yaml",
+        "model.zip",
+        "vecnormalize.pkl",
+        "policy_meta.json",
+        "eval.json",
+        "learning_curve.png",
+        "run.json",
+        "eval/evaluations.npz",
+    ):
         assert (run / name).is_file(), name
     assert not list(run.rglob(".*.tmp*"))  # no temporary files left behind
     assert (run / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -156,8 +164,8 @@ def test_run_folder_contents(trained_run):
     for fig in report["policies"].values():
         assert fig["episodes"] == 1 and "success_rate" in fig
     with np.load(run / "eval" / "evaluations.npz") as d:
-        assert list(d["timesteps"]) == [64, 128]
-        assert d["successes"].shape == (2, 1)
+        assert list(d["timesteps"]) == [0, 64, 128]  # the untrained policy first
+        assert d["successes"].shape == (3, 1)
 
 
 def test_reloaded_model_acts_the_same(trained_run):
@@ -201,7 +209,7 @@ def test_resume_continues_the_timestep_count(trained_run):
     assert len(info["segments"]) == len(before["segments"]) + 1
     assert info["segments"][-1]["started_at_steps"] == 128
     with np.load(run / "eval" / "evaluations.npz") as d:  # the learning curve keeps the first segment
-        assert list(d["timesteps"]) == [64, 128, 192, 256]
+        assert list(d["timesteps"]) == [0, 64, 128, 192, 256]
 
 
 # ---------------------------------------------------------------------------------------- seeding, algorithms

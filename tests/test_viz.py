@@ -338,6 +338,34 @@ def test_log_carpet_direct_and_defensive(tmp_path):
     assert "carpet/image" in data and by_step(data["plots/carpet/knots"], "Scalars:scalars")[0] == [3.0]
 
 
+def test_loom_cycle_recording_keeps_time_monotonic_and_logs_the_carpet(tmp_path):
+    path = tmp_path / "loom.rrd"
+    env = gym.make("knotenv/LoomCycle-v0", pattern="star", rows=1, knots=2, fidelity="fast")
+    policy = SymmetricKnotPolicy(env)
+    recorder = EpisodeRecorder(str(path), "loom")
+    obs, info = env.reset(seed=0)
+    recorder.on_reset(env, obs, info, policy=policy)
+    knots_done = 0
+    while True:
+        action, _ = policy.predict(obs)
+        obs, reward, term, trunc, info = env.step(action)
+        recorder.on_step(env, obs, action, reward, info, policy=policy)
+        knots_done += bool(info.get("knot_done"))
+        if term or trunc:
+            break
+    recorder.close()
+    assert knots_done == 2
+    data = read_rrd(path)
+    steps, times, _ = temporal(data["world/yarn"], "LineStrips3D:strips")
+    assert np.all(np.diff(steps) == 1) and np.all(np.diff(times) > 0)  # the inner knot env restarted its clock
+    steps, _, buffers = temporal(data["carpet/image"], "Image:buffer")
+    assert len(steps) >= 3  # empty carpet, then once per finished knot
+    want = carpet_image(info["carpet"], info.get("target_pattern"))
+    np.testing.assert_array_equal(np.asarray(buffers[-1], dtype=np.uint8).reshape(want.shape), want)
+    _, _, texts = temporal(data["events"], "TextLog:text")
+    assert sum(t[0].startswith("knot done") for t in texts) == 2
+
+
 # ---------------------------------------------------------------------- targets, demo, colours
 def test_bad_target_and_headless_spawn_fail_clearly(monkeypatch):
     with pytest.raises(ValueError, match=r"\.rrd"):

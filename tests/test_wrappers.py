@@ -99,8 +99,7 @@ def test_scripted_base_with_scale():
         b, _ = twin.predict(obs)
         obs, *_, info = env.step(a)
         np.testing.assert_allclose(info["base_action"], b, atol=1e-7)
-        np.testing.assert_allclose(spy.received[-1], np.clip(np.asarray(b, np.float64) + scale * a, -1, 1),
-                                   atol=1e-6)
+        np.testing.assert_allclose(spy.received[-1], np.clip(np.asarray(b, np.float64) + scale * a, -1, 1), atol=1e-6)
 
 
 def test_reset_resets_the_base_and_residual_is_clipped():

@@ -33,7 +33,7 @@ computed here each physics step) following a trapezoidal velocity profile. A
 phase ends when the *simulated* joints have reached and settled at their goal
 (or, for the beat-up, when the weft lies on the fell); its duration is the
 simulated time that took. Mechanism weights are carried by their drives
-(gravity compensation); the weft feels gravity.
+(gravity compensation), the weft's by the warps of the shed.
 """
 
 from __future__ import annotations
@@ -325,7 +325,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     )
     cg.contype, cg.conaffinity = 1, 0
     drag = s.weft_friction * load_per_warp * g.n_warps
-    weft = w.add_body(name="sley/weft_b", pos=[0, 0, 0])
+    weft = w.add_body(name="sley/weft_b", pos=[0, 0, 0], gravcomp=1)  # it lies on the shed's lower warps
     _servo_joint(
         weft,
         "sley/weft",
@@ -456,6 +456,12 @@ def build_loom(lc: LoomConfig, knots: int, pitch: float, tension: float, palette
     spec.visual.global_.offwidth = 960
     spec.visual.global_.offheight = 720
     spec.worldbody.add_light(pos=[0, -0.5, 0.6], dir=[0, 1, -1], diffuse=[0.8, 0.8, 0.8])
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    tex = spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                           builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.95, 0.95, 0.97], rgb2=[0.75, 0.78, 0.82],
+                           width=64, height=64)
+    del tex
     load = vertical_load_per_warp(tension, lc.loom.working_angle)
     add_heddle_and_warps(spec, lc, g, tension)
     add_weft_carrier(spec, lc, g, load)

@@ -400,7 +400,7 @@ def load_pattern(
 
 
 # ---------------------------------------------------------------------------- carpet out
-def render_carpet(grid, target: Pattern, cell: int = 24, gap: int = 24) -> Image.Image:
+def render_carpet(grid, target: Pattern, cell: int = 32, gap: int = 24) -> Image.Image:
     """The woven patch (left) beside the target pattern (right).
 
     ``grid`` is ``info["carpet"]``: rows × knots of cell dicts (``color`` = the

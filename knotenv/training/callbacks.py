@@ -50,6 +50,9 @@ class AtomicCheckpointCallback(BaseCallback):
 class SuccessEvalCallback(EvalCallback):
     """EvalCallback that logs ``eval/success_rate`` and keeps ``eval/evaluations.npz`` across a resume.
 
+    With ``at_start`` the untrained policy is evaluated once at step 0, so the
+    learning curve starts from where the policy started.
+
     SB3 writes the ``.npz`` with ``np.savez`` in place; here it writes to a
     temporary name that is then moved over the real file. On resume the earlier
     evaluations are read back so the learning curve covers the whole run.
@@ -63,8 +66,10 @@ class SuccessEvalCallback(EvalCallback):
         n_envs: int,
         n_eval_episodes: int,
         deterministic: bool = True,
+        at_start: bool = True,
         verbose: int = 1,
     ):
+        self.at_start = at_start
         self.npz_path = Path(run_dir) / "eval" / "evaluations.npz"
         super().__init__(
             eval_env,
@@ -86,6 +91,11 @@ class SuccessEvalCallback(EvalCallback):
             self.evaluations_length = [list(r) for r in d["ep_lengths"]]
             if "successes" in d:
                 self.evaluations_successes = [list(map(bool, s)) for s in d["successes"]]
+
+    def _on_training_start(self) -> None:
+        # one evaluation of the untrained policy (a residual policy then shows its base's level)
+        if self.at_start and self.eval_freq > 0 and self.num_timesteps == 0 and not self.evaluations_timesteps:
+            self._on_step()  # n_calls is 0 here, so the frequency test passes
 
     def _on_step(self) -> bool:
         cont = super()._on_step()

@@ -109,6 +109,7 @@ class EvalSection:
     fidelity: str = F("fast", choices=FIDELITIES)
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     deterministic: bool = F(True)
+    at_start: bool = F(True, doc="also evaluate the untrained policy at step 0")
 
 
 @dataclass

@@ -247,6 +247,7 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
                 t.n_envs,
                 cfg.eval.episodes,
                 deterministic=cfg.eval.deterministic,
+                at_start=cfg.eval.at_start,
                 verbose=t.verbose,
             )
         )

@@ -2,10 +2,12 @@
 
 ``info["carpet"]`` is a list of rows (row 0 = first woven, drawn at the *bottom*,
 as on the loom), each a list of cells: ``None`` (not knotted yet) or a dict with
-``class`` ("symmetric"/"asymmetric"/"none"), ``color`` (RGB tuple, 0–1 floats or
-0–255 ints, or a ``"#rrggbb"`` hex string), ``holds`` (bool or None) and ``time``.
-Every cell is ``CELL`` px square with a 1 px dark border. Knotted cells show their
-colour; a failed knot (``holds is False`` or class ``"none"``) is darkened and
+``class`` ("symmetric"/"asymmetric"/"none"), a colour (``rgb``, or ``color`` when it
+is an RGB tuple in 0–1 or 0–255 or a ``"#rrggbb"`` string; the loom env's ``color``
+is a palette index, its ``rgb`` the colour), ``holds`` (bool or None), ``time`` and
+optionally ``verified`` and ``target_color``. Every cell is ``CELL`` px square with a
+1 px dark border. Knotted cells show their colour; a failed knot (``holds`` False,
+class ``"none"``, ``verified`` False, or ``color`` ≠ ``target_color``) is darkened and
 crossed; cells still to knot show the target pattern dimmed (or dark grey).
 Missing keys are tolerated: this only draws what is there.
 """
@@ -21,8 +23,8 @@ BORDER_RGB = np.array([20, 20, 20], dtype=np.uint8)
 
 
 def parse_color(c) -> np.ndarray | None:
-    """``"#rrggbb"``, (r, g, b) in 0–1 or 0–255 → uint8 (3,); None if it cannot be read."""
-    if c is None:
+    """``"#rrggbb"``, (r, g, b) in 0–1 or 0–255 → uint8 (3,); None if it cannot be read (e.g. a palette index)."""
+    if c is None or isinstance(c, (int, float, np.integer, np.floating)):
         return None
     if isinstance(c, str):
         h = c.lstrip("#")
@@ -40,8 +42,21 @@ def parse_color(c) -> np.ndarray | None:
     return np.clip(np.round(a), 0, 255).astype(np.uint8)
 
 
+def cell_color(cell: dict) -> np.ndarray | None:
+    """The knot's yarn colour: ``rgb`` if present (the loom env's palette colour), else ``color``."""
+    for key in ("rgb", "color"):
+        c = parse_color(cell.get(key))
+        if c is not None:
+            return c
+    return None
+
+
 def cell_failed(cell) -> bool:
-    return isinstance(cell, dict) and (cell.get("holds") is False or cell.get("class") == "none")
+    """A knotted cell that does not count for the pattern (checks only the keys that are present)."""
+    if not isinstance(cell, dict):
+        return False
+    wrong_colour = "target_color" in cell and "color" in cell and cell["color"] != cell["target_color"]
+    return cell.get("holds") is False or cell.get("class") == "none" or cell.get("verified") is False or wrong_colour
 
 
 def _pattern_color(pattern, r: int, c: int) -> np.ndarray | None:
@@ -73,7 +88,7 @@ def carpet_image(grid, target_pattern=None, cell: int = CELL) -> np.ndarray:
             if not isinstance(cell_d, dict):
                 tile[:] = EMPTY_RGB if target is None else (0.35 * target + 0.65 * EMPTY_RGB).astype(np.uint8)
                 continue
-            color = parse_color(cell_d.get("color"))
+            color = cell_color(cell_d)
             color = color if color is not None else (target if target is not None else np.array([200, 200, 200]))
             if cell_failed(cell_d):
                 tile[:] = (0.5 * color).astype(np.uint8)
@@ -100,7 +115,7 @@ def log_carpet(stream: rr.RecordingStream, grid, target_pattern=None, path: str 
 def _signature(grid) -> tuple:
     return tuple(
         tuple(
-            None if not isinstance(c, dict) else (c.get("class"), c.get("holds"), str(c.get("color")))
+            None if not isinstance(c, dict) else (c.get("class"), c.get("holds"), str(c.get("color")), c.get("time"))
             for c in (row or ())
         )
         for row in grid

@@ -201,7 +201,9 @@ def capture_frame(env, info: dict | None = None, policy=None) -> dict:
             "radius": float(m.geom_size[c.weft, 0]),
             "quat": mat_to_xyzw(d.geom_xmat[c.weft]),
         },
-        "mech": {name: (d.xpos[b].copy(), wxyz_to_xyzw(d.xquat[b])) for name, b in c.bodies.items()},
+        "mech": dict(
+            zip(c.bodies, zip(d.xpos[c.body_ids], d.xquat[c.body_ids][:, [1, 2, 3, 0]], strict=True), strict=True)
+        ),
         "contacts": {"pos": pos, "force": force},
         "ctrl": dict(zip(names, ctrl.tolist(), strict=True)),
         "knot_site": None if getattr(u, "knot_site", None) is None else np.asarray(u.knot_site, dtype=float).copy(),
@@ -224,6 +226,11 @@ def capture_frame(env, info: dict | None = None, policy=None) -> dict:
             scalars["reward/total"] = float(sum(terms.values()))
         if info.get("knot_height") is not None:
             scalars["knot_height"] = float(info["knot_height"])
+        loom = info.get("loom")
+        if isinstance(loom, dict):  # LoomCycle-v0: where in the carpet, and loom time
+            for key in ("row", "column", "loom_time"):
+                if isinstance(loom.get(key), (int, float)):
+                    scalars[f"loom/{key}"] = float(loom[key])
     if policy is not None and hasattr(policy, "phase_name"):
         frame["phase"] = str(policy.phase_name())
     frame["scalars"] = scalars

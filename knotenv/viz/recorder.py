@@ -122,6 +122,8 @@ class EpisodeRecorder:
         self.episode_step = 0
         self._offset = 0.0
         self._last_time = None
+        self._last_raw = 0.0
+        self._model = None
         self._renderer = None
         self._render_model = None
         self._closed = False
@@ -134,11 +136,10 @@ class EpisodeRecorder:
         self.episode += 1
         self.episode_step = 0
         self.step += 1
-        if self._last_time is not None:
-            self._offset = self._last_time + env.unwrapped.sim.dt
         frame = capture_frame(env, info, policy)
-        self._set_time(frame)
+        self._set_time(env, frame, restart=True)
         self.logger.log_static(env, frame)
+        self._model = env.unwrapped.sim.model
         self.logger.log_text("events", f"episode {self.episode} ({self.name}) starts")
         self._log(env, frame, info)
 
@@ -149,8 +150,15 @@ class EpisodeRecorder:
         self.step += 1
         self.episode_step += 1
         frame = capture_frame(env, info, policy)
-        self._set_time(frame)
+        # A wrapping env (LoomCycle-v0) resets its inner knot env per knot: sim time restarts, and with
+        # randomization the model is rebuilt. Keep the timelines monotonic and re-log the geometry.
+        self._set_time(env, frame, restart=frame["sim_time"] < self._last_raw - 1e-12)
+        if env.unwrapped.sim.model is not self._model:
+            self.logger.log_static(env, frame)
+            self._model = env.unwrapped.sim.model
         self._log(env, frame, info)
+        if info.get("knot_done") and isinstance(info.get("knot_final_info"), dict):
+            self.logger.log_text("events", "knot done: " + _outcome(info["knot_final_info"]))
         if "failure_reason" in info:
             self.logger.log_text("events", _outcome(info), level="INFO" if info.get("is_success") else "WARN")
 
@@ -186,13 +194,24 @@ class EpisodeRecorder:
         if self._closed:
             raise RuntimeError("EpisodeRecorder is closed")
 
-    def _set_time(self, frame: dict):
-        t = self._offset + frame["sim_time"]
-        self._last_time = t
-        self.logger.set_time(self.step, t, self.episode)
+    def _set_time(self, env, frame: dict, restart: bool):
+        """``sim_time`` on the recording = the sim's time + an offset that grows at every restart."""
+        raw = frame["sim_time"]
+        if restart and self._last_time is not None:
+            self._offset = self._last_time + env.unwrapped.sim.dt - raw
+        self._last_raw = raw
+        self._last_time = self._offset + raw
+        self.logger.set_time(self.step, self._last_time, self.episode)
 
     def _log(self, env, frame: dict, info: dict):
         self.logger.log_frame(frame)
+        loom = info.get("loom") if isinstance(info, dict) else None
+        if isinstance(loom, dict):
+            for phase in loom.get("mechanism_phases") or ():
+                parts = phase if isinstance(phase, (list, tuple)) else (phase,)
+                self.logger.log_text(
+                    "events", "loom: " + " ".join(f"{p:.3f} s" if isinstance(p, float) else str(p) for p in parts)
+                )
         if isinstance(info, dict) and info.get("carpet") is not None:
             if not self._blueprint_carpet:
                 self.stream.send_blueprint(default_blueprint(images=self.images_every is not None, carpet=True))
