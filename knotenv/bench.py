@@ -58,11 +58,14 @@ EPISODE_FIGURES = (
     "env_overhead",
     "env_overhead_cpu",
     "rtf",
+    "rtf_cpu",
     "knots_per_core_hour",
+    "knots_per_cpu_hour",
     "python_share",
     "episode_wall_s",
     "physics_wall_s",
     "env_wall_s",
+    "episode_cpu_s",
 )
 
 

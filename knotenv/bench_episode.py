@@ -50,6 +50,7 @@ class Episode:
     physics_wall: float  # bare mj_step loops over the same blocks, on a shadow MjData
     physics_cpu: float  # their thread CPU time (insensitive to other processes on the shared cores)
     env_cpu: float  # thread CPU time of the env.step calls, the instrument's removed
+    policy_cpu: float
     physics_timers: np.ndarray  # MuJoCo timers of those bare loops
     max_qpos_deviation: float  # shadow vs episode at each block start (0: exact replay)
     load: dict  # mean solver iterations (max over islands), contacts, constraint rows, islands at block ends
@@ -57,6 +58,11 @@ class Episode:
     @property
     def wall(self) -> float:
         return self.reset_wall + self.policy_wall + self.env_wall
+
+    @property
+    def cpu(self) -> float:
+        """Thread CPU time of policy + env (reset, ~ms, not included)."""
+        return self.policy_cpu + self.env_cpu
 
 
 class _Shadow:
@@ -125,11 +131,11 @@ def run_episode(env, policy, seed: int = 0) -> Episode:
     sim.step, sim.update_grasps = recording_step, recording_grasps
     policy.reset()
     tm0 = read_timers(sim.data)[_STEP]
-    policy_wall = env_wall = env_cpu = 0.0
+    policy_wall = env_wall = env_cpu = policy_cpu = 0.0
     steps, done, start = 0, False, True
     try:
         while not done:
-            t = time.perf_counter()
+            c, t = time.thread_time(), time.perf_counter()
             action, _ = policy.predict(obs, episode_start=np.array([start]))
             c1, t1 = time.thread_time(), time.perf_counter()
             obs, _, terminated, truncated, info = env.step(action)
@@ -137,6 +143,7 @@ def run_episode(env, policy, seed: int = 0) -> Episode:
             policy_wall += t1 - t
             env_wall += t2 - t1
             env_cpu += c2 - c1
+            policy_cpu += c1 - c
             steps += 1
             start = False
             done = terminated or truncated
@@ -155,6 +162,7 @@ def run_episode(env, policy, seed: int = 0) -> Episode:
         physics_wall=sh.wall,
         physics_cpu=sh.cpu,
         env_cpu=env_cpu - sh.instrument_cpu,
+        policy_cpu=policy_cpu,
         physics_timers=sh.timers,
         max_qpos_deviation=sh.dev,
         load=dict(
@@ -203,8 +211,11 @@ def fidelity_run(env, policy) -> dict:
         "env_steps_per_s": ep.env_steps / ep.env_wall,
         "env_overhead": ep.env_wall / ep.physics_wall - 1.0,
         "env_overhead_cpu": ep.env_cpu / ep.physics_cpu - 1.0,
+        "episode_cpu_s": ep.cpu,
         "rtf": ep.sim_time / ep.wall,
+        "rtf_cpu": ep.sim_time / ep.cpu,
         "knots_per_core_hour": 3600.0 * ep.success / ep.wall,
+        "knots_per_cpu_hour": 3600.0 * ep.success / ep.cpu,
         "python_share": max(0.0, ep.env_wall - ep.mj_step_timer) / ep.env_wall,
         "timers": ep.physics_timers,
         "mean_at_block_ends": ep.load,

@@ -14,7 +14,9 @@ ROWS = (  # (figure key in episodes[fid]["figures"], label, unit, format)
     ("env_overhead", "env overhead (wall)", "×", "{:.3f}"),
     ("env_overhead_cpu", "env overhead (CPU time)", "×", "{:.3f}"),
     ("rtf", "real-time factor", "sim s / wall s", "{:.3f}"),
+    ("rtf_cpu", "real-time factor per CPU second", "sim s / CPU s", "{:.3f}"),
     ("knots_per_core_hour", "verified knots per core-hour", "1/h", "{:.0f}"),
+    ("knots_per_cpu_hour", "verified knots per CPU hour", "1/h", "{:.0f}"),
     ("python_share", "Python share of env.step", "", "{:.3f}"),
 )
 
@@ -72,7 +74,7 @@ def print_tables(res: dict, console: Console | None = None):
 
     cg = res["cost_growth"]
     s = Table(title=f"cost growth ({cg['fidelity']}): bare mj_step from a mid-knot state, medians")
-    for c in ("sweep", "count", "steps/s", "µs/step", "ncon", "timed from / skipped"):
+    for c in ("sweep", "count", "steps/s", "µs/step", "CPU µs/step", "ncon", "timed from / skipped"):
         s.add_column(c, justify="right" if c not in ("sweep", "timed from / skipped") else "left")
     for name in ("segments", "warps"):
         blk = cg[name]
@@ -84,6 +86,7 @@ def print_tables(res: dict, console: Console | None = None):
                     "-",
                     "-",
                     "-",
+                    "-",
                     f"skipped: {pt['skipped'].split(':')[0]}",
                 )
             else:
@@ -92,11 +95,12 @@ def print_tables(res: dict, console: Console | None = None):
                     str(pt["count"]),
                     f"{pt['physics_steps_per_s']['median']:.0f}",
                     f"{pt['time_per_step_s']['median'] * 1e6:.0f}",
+                    f"{pt['cpu_time_per_step_s']['median'] * 1e6:.0f}",
                     str(pt["model"]["ncon"]),
                     pt["state_short"],
                 )
-        slope = blk["loglog_slope"]
-        s.add_row(f"{name}: log-log slope", "", "", "-" if slope is None else f"{slope:.2f}", "", "")
+        fmt = lambda x: "-" if x is None else f"{x:.2f}"
+        s.add_row(f"{name}: log-log slope", "", "", fmt(blk["loglog_slope"]), fmt(blk["loglog_slope_cpu"]), "", "")
     con.print(s)
     load = res["load"]
     con.print(

@@ -43,7 +43,7 @@ class WarpConfig:
     target_segments: int = F(6, 2, 40, "capsule links per target warp")
     neighbour_segments: int = F(2, 1, 40, "capsule links per neighbour warp")
     linear_density: float = F(1e-3, 1e-5, 1e-1, "mass per length, kg/m (before mass_scale)")
-    mass_scale: float = F(50.0, 1.0, 1e4, "crutch: warp link mass multiplier for stability")
+    mass_scale: float = F(100.0, 1.0, 1e4, "crutch: warp link mass multiplier for stability")
     joint_damping: float = F(2e-4, 0.0, 1.0, "crutch: damping on warp link joints, N·m·s/rad")
     armature: float = F(1e-8, 0.0, 1e-3, "crutch: rotor inertia on warp joints, kg·m²")
     friction: float = F(0.6, 0.0, 2.0, "yarn–warp sliding friction coefficient")
@@ -58,7 +58,7 @@ class YarnConfig:
     segments: int = F(24, 8, 96, "capsule segments along the yarn")
     bending_stiffness: float = F(1e-8, 1e-10, 1e-4, "EI, N·m² (wool yarn: 0.1–1 cN·mm² = 1e-9–1e-8)")
     density: float = F(650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³ (wool fibre 1310, packing ~0.5)")
-    mass_scale: float = F(100.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
+    mass_scale: float = F(300.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
     damping: float = F(2e-6, 0.0, 1e-2, "crutch: joint damping between segments, N·m·s/rad")
     linear_damping: float = F(0.05, 0.0, 10.0, "crutch: drag per segment after release, N·s/m")
     friction: float = F(0.6, 0.05, 2.0, "yarn friction coefficient")
@@ -115,8 +115,8 @@ class WeaverConfig:
 class SimConfig:
     """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
 
-    timestep: float = F(2e-4, 2e-5, 2e-3, "physics timestep, s")
-    frame_skip: int = F(50, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
+    timestep: float = F(4e-4, 2e-5, 2e-3, "physics timestep, s")
+    frame_skip: int = F(25, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
     integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
     solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
@@ -164,8 +164,8 @@ FAST_OVERRIDES: dict[str, Any] = {
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
     "yarn.self_collision": False,
-    "sim.timestep": 4e-4,
-    "sim.frame_skip": 25,
+    "sim.timestep": 5e-4,
+    "sim.frame_skip": 20,
 }
 
 

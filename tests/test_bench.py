@@ -28,7 +28,7 @@ BLOCKS = (
 )
 # figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
 # bench fault), and a second env may reuse memory the allocator already holds
-MAY_BE_ZERO = ("knots_per_core_hour", "second_env_created_mb", "second_env_peak_mb")
+MAY_BE_ZERO = ("knots_per_core_hour", "knots_per_cpu_hour", "second_env_created_mb", "second_env_peak_mb")
 
 
 @pytest.fixture(scope="module")

@@ -124,7 +124,7 @@ def test_geneva_law_indexes_by_one_slot_per_turn():
     phis = np.linspace(0, 4 * math.pi, 2001)
     b = np.array([geneva_angle(p, n)[0] for p in phis])
     assert np.all(np.diff(b) >= -1e-12) and np.max(np.abs(np.diff(b))) < 0.05  # monotonic and continuous
-    dwell = (phis % (2 * math.pi) < math.pi / 2 + math.pi / n - 0.01)
+    dwell = phis % (2 * math.pi) < math.pi / 2 + math.pi / n - 0.01
     assert np.allclose(np.diff(b)[dwell[:-1]], 0.0)
 
 
@@ -210,8 +210,12 @@ def test_observation_carries_the_loom_context(woven):
 
 
 def test_failed_knot_is_marked_and_penalised():
-    env = gym.make("knotenv/LoomCycle-v0", pattern=Pattern(np.array([[0]]), ["#b22222"]), fidelity="fast",
-                   config={"task.time_limit": 0.5})
+    env = gym.make(
+        "knotenv/LoomCycle-v0",
+        pattern=Pattern(np.array([[0]]), ["#b22222"]),
+        fidelity="fast",
+        config={"task.time_limit": 0.5},
+    )
     obs, _ = env.reset(seed=0)
     hold = env.unwrapped.ctrl_to_action(env.unwrapped.sim.ctrl_default)
     while True:
@@ -236,7 +240,8 @@ def test_knot_obs_mode_and_delegation():
     assert info["loom"]["context"].shape == (3 + 1,)
     for name in ("sim", "cfg", "knot_site", "obs_layout", "target_warps", "dt"):
         assert getattr(loom, name) is getattr(loom.knot_env.unwrapped, name) or np.array_equal(
-            getattr(loom, name), getattr(loom.knot_env.unwrapped, name))
+            getattr(loom, name), getattr(loom.knot_env.unwrapped, name)
+        )
     assert loom.action_space == loom.knot_env.action_space
     env.close()
 
@@ -257,3 +262,36 @@ def test_bad_patterns_are_refused(tmp_path):
         gym.make("knotenv/LoomCycle-v0", pattern=save_text(many, tmp_path / "seven.txt"), fidelity="fast")
     with pytest.raises(ValueError, match="obs_mode"):
         gym.make("knotenv/LoomCycle-v0", pattern="star", obs_mode="pixels")
+
+
+def test_weave_cli_writes_json_and_image(tmp_path, capsys):
+    import json
+    from pathlib import Path
+
+    from knotenv import weave
+
+    pat = save_text(Pattern(np.array([[1]]), ["#b22222", "#2f4f8f"], "one"), tmp_path / "one.txt")
+    rc = weave.main(
+        [
+            "--pattern",
+            str(pat),
+            "--fidelity",
+            "fast",
+            "--quiet",
+            "--json",
+            str(tmp_path / "r.json"),
+            "--image",
+            str(tmp_path / "r.png"),
+            "--loom-config",
+            str(Path(__file__).parents[1] / "configs" / "loom.yaml"),
+        ]
+    )
+    assert rc == 0
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["carpet"][0][0]["color"] == 1 and r["target"]["grid"] == [[1]]
+    assert 0.0 <= r["pattern_fidelity"] <= 1.0 and r["knots_per_minute"] > 0
+    assert set(r["time_shares"]) >= {"heddle", "weft", "sley", "knot"} and "weave" in r["command"]
+    assert (tmp_path / "r.png").stat().st_size > 0
+    assert "pattern fidelity" in capsys.readouterr().out
+    assert weave.main(["--pattern", "star", "--knots", "40", "--fidelity", "fast"]) == 2  # refused, clear message
+    assert "at most 22 knots" in capsys.readouterr().err

@@ -148,7 +148,8 @@ def test_run_folder_contents(trained_run):
     assert [z.name for z in zips] == ["model_128_steps.zip", "model_64_steps.zip"]
     for z in zips:
         steps = z.name.split("_")[1]
-        assert (run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl").is_file()
+        assert (run / "checkpoints" / f"model_{steps}_steps_vecnormalize.pkl").is_file()
+    assert (run / "checkpoints" / "policy_meta.json").is_file()
     # config.yaml: every field of every section, plus the resolved env config
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     for sec in dataclasses.fields(TrainConfig):
@@ -191,6 +192,10 @@ def test_reloaded_model_acts_the_same(trained_run):
         got, _ = pol.predict(o, deterministic=True)
         want = np.clip(base.predict(o)[0] + 0.2 * np.clip(ar, -1, 1), -1, 1)
         np.testing.assert_allclose(got, want, atol=1e-6)
+    # a checkpoint loads the same way (its stats and policy_meta.json sit next to it)
+    ck = load_policy(str(run / "checkpoints" / "model_128_steps.zip"), env)
+    for o in obs:
+        np.testing.assert_allclose(ck.predict(o)[0], pol.predict(o)[0], atol=1e-6)
 
 
 def test_resume_continues_the_timestep_count(trained_run):

@@ -26,6 +26,7 @@ from knotenv.viz import (  # noqa: E402
     tension_color,
 )
 from knotenv.viz.carpet import CELL  # noqa: E402
+from knotenv.viz.frames import yarn_warp_contacts  # noqa: E402
 from policies.scripted import SymmetricKnotPolicy  # noqa: E402
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
@@ -215,7 +216,7 @@ def test_logging_does_not_change_the_simulation(recorded):
         assert rec["reward"][step] == plain["reward"][step]
 
 
-def test_contacts_are_yarn_warp_only_with_forces_on_the_yarn(recorded):
+def test_logged_contacts_equal_the_captured_ones(recorded):
     frames = recorded["rec"]["frames"]
     assert frames, "expected some steps with contacts"
     for frame, _env in frames.values():
@@ -244,6 +245,28 @@ def test_capture_frame_reads_only_yarn_loom_contacts():
     assert frame["phase"] == policy.phase_name()
     assert set(frame["mech"]) >= {"carriage", "spreader", "finger_l_tip", "pile_jawb"}
     np.testing.assert_array_equal(frame["yarn"], env.unwrapped.yarn_points())
+
+
+@pytest.mark.parametrize(
+    "yarn_geom, loom_geom",
+    [  # MuJoCo orders a contact's geoms by type: the first case has the yarn as geom1, the second as geom2
+        ('type="capsule" size="0.005 0.02" euler="0 90 0"', 'type="box" size="0.1 0.1 0.01"'),
+        ('type="box" size="0.01 0.01 0.005"', 'type="cylinder" size="0.1 0.01"'),
+    ],
+)
+def test_contact_force_is_the_force_on_the_yarn(yarn_geom, loom_geom):
+    """A 'yarn/' geom resting on a 'loom/' geom: the logged force is its weight, pointing up."""
+    xml = (
+        f'<mujoco><worldbody><geom name="loom/base" {loom_geom}/><body name="yarn/b" pos="0 0 0.03"><freejoint/>'
+        f'<geom name="yarn/g" {yarn_geom} mass="0.1"/></body></worldbody></mujoco>'
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    for _ in range(1500):
+        mujoco.mj_step(m, d)
+    pos, force = yarn_warp_contacts(m, d)
+    assert len(pos) >= 1
+    np.testing.assert_allclose(force.sum(axis=0), [0.0, 0.0, 0.1 * 9.81], atol=0.01)
 
 
 @pytest.mark.skipif(not GL, reason="no offscreen OpenGL (set MUJOCO_GL=egl)")
@@ -305,6 +328,15 @@ def test_carpet_image_colours_failures_and_pending_cells():
     assert tuple(img[mid, mid]) == (255, 255, 255)  # ... and crossed (white on a dark colour)
     pending = _fill(img, 1, 1, 2)
     assert 0 < pending[0] < 200 and pending[2] < pending[0]  # dimmed pattern colour
+
+
+def test_carpet_reads_the_loom_env_cell_format():
+    # LoomCycle-v0 cells: ``color`` is a palette index, ``rgb`` the colour; a wrong colour is a miss.
+    ok = {"class": "symmetric", "color": 1, "target_color": 1, "rgb": "#2f4f8f", "holds": True, "verified": True}
+    wrong = {**ok, "color": 0, "rgb": "#b22222"}
+    img = carpet_image([[ok, wrong]])
+    assert tuple(_fill(img, 0, 0, 1)) == (0x2F, 0x4F, 0x8F)
+    assert tuple(_fill(img, 0, 1, 1)) == (0xB2 // 2, 0x22 // 2, 0x22 // 2)  # darkened: counted as failed
 
 
 def test_recorder_logs_carpet_when_info_has_it(tmp_path):

@@ -458,9 +458,15 @@ def build_loom(lc: LoomConfig, knots: int, pitch: float, tension: float, palette
     spec.worldbody.add_light(pos=[0, -0.5, 0.6], dir=[0, 1, -1], diffuse=[0.8, 0.8, 0.8])
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
-    tex = spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-                           builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.95, 0.95, 0.97], rgb2=[0.75, 0.78, 0.82],
-                           width=64, height=64)
+    tex = spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.95, 0.95, 0.97],
+        rgb2=[0.75, 0.78, 0.82],
+        width=64,
+        height=64,
+    )
     del tex
     load = vertical_load_per_warp(tension, lc.loom.working_angle)
     add_heddle_and_warps(spec, lc, g, tension)
@@ -815,3 +821,20 @@ class LoomMechanisms:
         out["sley"] += self.beat_up()
         out["heddle"] += self.shed(0, "close shed")
         return out
+
+    def render(
+        self,
+        width: int = 900,
+        height: int = 600,
+        azimuth: float = -65.0,
+        elevation: float = -18.0,
+        distance: float = 0.36,
+        lookat=(0.0, 0.0, 0.08),
+    ) -> np.ndarray:
+        """An RGB picture of the mechanism model as it stands (needs ``MUJOCO_GL=egl`` when headless)."""
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = lookat
+        cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+        with mujoco.Renderer(self.model, height, width) as r:
+            r.update_scene(self.data, camera=cam)
+            return r.render()

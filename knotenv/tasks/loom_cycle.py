@@ -152,12 +152,14 @@ class LoomCycleEnv(gym.Env):
         self._done = False
         self._prepare_knot(new_row=True)
         obs_k, info_k = self.knot_env.reset(seed=self._knot_seed())
+        self._knot_steps = 0
         return self._obs(obs_k), self._info(info_k)
 
     def step(self, action):
         if self._done:
             raise RuntimeError("the loom episode is over; call reset()")
         obs_k, r_k, term, trunc, info_k = self.knot_env.step(action)
+        self._knot_steps += 1
         w = self.lc.reward
         terms = {"knot": w.w_knot * float(r_k), "pattern": 0.0, "miss": 0.0}
         knot_terms = dict(info_k.get("reward_terms", {}))
@@ -174,6 +176,7 @@ class LoomCycleEnv(gym.Env):
                 self._fault, more, truncated = str(e), False, True
             if more:
                 obs_k, info_k = self.knot_env.reset(seed=self._knot_seed())
+                self._knot_steps = 0
             else:
                 terminated = not truncated
                 self._done = True
@@ -209,6 +212,7 @@ class LoomCycleEnv(gym.Env):
         self._fault: str | None = None
         self._yarn_color = -1
         self._new_phases: list = []
+        self._knot_steps = 0
 
     @property
     def loom_time(self) -> float:
@@ -230,12 +234,15 @@ class LoomCycleEnv(gym.Env):
         times, self._yarn_color = self.mech.prepare_pile(int(self.pattern.grid[self.row, self.col]))
         for m, t in times.items():
             self.times[m] += t
-        self._new_phases = [(p.mechanism, p.phase, p.duration) for p in self.mech.log[n0:]]
+        self._new_phases += [(p.mechanism, p.phase, p.duration) for p in self.mech.log[n0:]]
 
     def _record_knot(self, info_k: dict) -> dict:
         task = self.inner.cfg.task
         pull = task.pull_duration if info_k.get("knot_holds") is not None else 0.0
-        t_knot = float(info_k["sim_time"]) - pull
+        if info_k.get("unstable"):  # MuJoCo may have reset the inner data: count the steps instead
+            t_knot = self._knot_steps * self.inner.dt
+        else:
+            t_knot = float(info_k["sim_time"]) - pull
         self.times["knot"] += t_knot
         self.times["pull_test"] += pull
         color, target = int(self._yarn_color), int(self.pattern.grid[self.row, self.col])
@@ -257,18 +264,17 @@ class LoomCycleEnv(gym.Env):
 
     def _advance(self) -> bool:
         """Move on to the next knot, running the automatic phases; False when the carpet is complete."""
-        self.col += 1
-        if self.col < self.pattern.knots:
+        if self.col + 1 < self.pattern.knots:
+            self.col += 1
             self._prepare_knot(new_row=False)
             return True
         r = self.row
         every = self.lc.cutter.every_rows
         if (r + 1) % every == 0 or r == self.pattern.rows - 1:
             self.times["cutter"] += self.mech.cut_pile()
-            self._new_phases = [(p.mechanism, p.phase, p.duration) for p in self.mech.log[-1:]]
+            self._new_phases += [(p.mechanism, p.phase, p.duration) for p in self.mech.log[-1:]]
         self.row_times.append(self.loom_time - self._row_start)
         if r + 1 == self.pattern.rows:
-            self.col = self.pattern.knots - 1
             return False
         self.row, self.col = r + 1, 0
         self._prepare_knot(new_row=True)

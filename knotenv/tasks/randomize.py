@@ -7,14 +7,14 @@ unless a unit is given):
 ==========================  ==========  ==========
 parameter                   level 1     level 2
 ==========================  ==========  ==========
-warp pitch                  ±1 %        ±3 %
-each warp's x offset        ±0.02 mm    ±0.06 mm
-warp tension                ±3 %        ±10 %
-yarn length                 ±1 %        ±3 %
-yarn bending stiffness EI   ×/÷ 1.1     ×/÷ 1.3
-yarn and warp friction      ±5 %        ±10 %
-pile offset x, y, z         ±0.04 mm    ±0.12 mm
-pile yaw                    ±0.5°       ±1.5°
+warp pitch                  ±0.25 %     ±3 %
+each warp's x offset        ±0.005 mm   ±0.06 mm
+warp tension                ±1 %        ±10 %
+yarn length                 ±0.25 %     ±3 %
+yarn bending stiffness EI   ×/÷ 1.025   ×/÷ 1.3
+yarn and warp friction      ±1.25 %     ±10 %
+pile offset x, y, z         ±0.01 mm    ±0.12 mm
+pile yaw                    ±0.125°     ±1.5°
 ==========================  ==========  ==========
 
 The ranges are tuned so that the scripted symmetric knot succeeds about 80–90 %
@@ -50,7 +50,7 @@ class Ranges:
 
 LEVELS = {
     0: Ranges(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
-    1: Ranges(0.01, 0.02e-3, 0.03, 0.01, 1.1, 0.05, 0.04e-3, 0.5),
+    1: Ranges(0.0025, 0.005e-3, 0.01, 0.0025, 1.025, 0.0125, 0.01e-3, 0.125),
     2: Ranges(0.03, 0.06e-3, 0.10, 0.03, 1.3, 0.10, 0.12e-3, 1.5),
 }
 

@@ -105,18 +105,40 @@ class SuccessEvalCallback(EvalCallback):
         return cont
 
 
+def _cpu_seconds() -> float:
+    """User + system CPU time of this process and all its live descendants."""
+    import psutil
+
+    me = psutil.Process()
+    total = sum(me.cpu_times()[:2])
+    for child in me.children(recursive=True):
+        try:
+            total += sum(child.cpu_times()[:2])
+        except psutil.Error:
+            pass
+    return total
+
+
 class ThroughputCallback(BaseCallback):
-    """Measures env steps per wall second over the whole ``learn`` call (callbacks included)."""
+    """Env steps per wall second over the whole ``learn`` call (callbacks included).
+
+    Also per CPU second (this process plus its children, e.g. SubprocVecEnv
+    workers): on a shared machine that is closer to what an idle core would do.
+    """
 
     def __init__(self):
         super().__init__()
         self.t0 = 0.0
+        self.c0 = 0.0
+        self.cpu_s = 0.0
+        self.steps_per_cpu_s = float("nan")
         self.steps0 = 0
         self.steps_per_s = float("nan")
         self.wall_s = 0.0
 
     def _on_training_start(self) -> None:
         self.t0 = time.perf_counter()
+        self.c0 = _cpu_seconds()
         self.steps0 = self.model.num_timesteps
 
     def _on_step(self) -> bool:
@@ -124,8 +146,10 @@ class ThroughputCallback(BaseCallback):
 
     def _on_training_end(self) -> None:
         self.wall_s = time.perf_counter() - self.t0
+        self.cpu_s = _cpu_seconds() - self.c0
         n = self.model.num_timesteps - self.steps0
         self.steps_per_s = n / self.wall_s if self.wall_s > 0 else float("nan")
+        self.steps_per_cpu_s = n / self.cpu_s if self.cpu_s > 0 else float("nan")
 
 
 __all__ = ["AtomicCheckpointCallback", "SuccessEvalCallback", "ThroughputCallback", "per_call", "save_checkpoint"]

@@ -4,7 +4,7 @@ Layout of a run folder::
 
     config.yaml          every field (train sections, env overrides, resolved env per fidelity)
     run.json             command line, versions, start/end time, measured throughput
-    checkpoints/         model_<N>_steps.zip + model_vecnormalize_<N>_steps.pkl
+    checkpoints/         model_<N>_steps.zip + model_<N>_steps_vecnormalize.pkl + policy_meta.json
     eval/evaluations.npz the EvalCallback's record (timesteps, results, successes)
     tb/                  TensorBoard logs
     model.zip, vecnormalize.pkl, policy_meta.json, eval.json, learning_curve.png
@@ -81,7 +81,8 @@ def save_vecnormalize(venv, path: str | Path) -> Path:
 
 def checkpoint_paths(run_dir: str | Path, steps: int) -> tuple[Path, Path]:
     d = Path(run_dir) / CHECKPOINTS
-    return d / f"{PREFIX}_{steps}_steps.zip", d / f"{PREFIX}_vecnormalize_{steps}_steps.pkl"
+    # "<stem>_vecnormalize.pkl": the sidecar name policies.loading.load_policy looks for
+    return d / f"{PREFIX}_{steps}_steps.zip", d / f"{PREFIX}_{steps}_steps_vecnormalize.pkl"
 
 
 def latest_checkpoint(run_dir: str | Path) -> tuple[int, Path, Path | None] | None:

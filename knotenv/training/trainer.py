@@ -96,7 +96,7 @@ def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
         "randomize": t.randomize,
         "train_fidelity": t.fidelity,
         "normalize_obs": cfg.normalize.obs,
-        "num_timesteps": int(model.num_timesteps),
+        "num_timesteps": None if model is None else int(model.num_timesteps),
     }
 
 
@@ -210,6 +210,8 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         raise ConfigError(f"--resume {run}: no checkpoint in {run / rd.CHECKPOINTS}; nothing to resume")
     if not resume:
         run.mkdir(parents=True, exist_ok=True)
+        # next to the checkpoints too, so load_policy rebuilds a checkpoint exactly like model.zip
+        rd.write_json(run / rd.CHECKPOINTS / "policy_meta.json", policy_meta(cfg, None))
         rd.write_yaml(
             run / "config.yaml",
             to_resolved_dict(cfg),
@@ -287,6 +289,8 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         "num_timesteps": int(model.num_timesteps),
         "wall_s": meter.wall_s,
         "steps_per_s": meter.steps_per_s,
+        "cpu_s": meter.cpu_s,
+        "steps_per_cpu_s": meter.steps_per_cpu_s,
         "vec_env": t.vec_env,
         "n_envs": t.n_envs,
     }

@@ -3,7 +3,7 @@
 ``target`` picks the sink:
 
 * a path ending in ``.rrd``: save to that file (written to ``<path>.tmp`` and moved into
-  place by :meth:`EpisodeRecorder.close`, so a crashed run leaves no half file);
+  place by :meth:`EpisodeRecorder.close`, so the final name never holds a half-written file);
 * ``"spawn"``: start a local Rerun viewer (needs a display) and stream into it;
 * ``"serve"``: serve the recording over gRPC from this process, so a viewer elsewhere
   (``rerun --connect <url>`` or the web viewer) can attach on a headless box. The URL is
@@ -94,7 +94,7 @@ class EpisodeRecorder:
         *,
         target_pattern=None,
         force_scale: float = 0.005,
-        flush_every: int = 20,
+        flush_every: int = 50,
         block_on_close: bool | None = None,
         image_size: tuple[int, int] = (360, 480),
     ):
@@ -158,9 +158,11 @@ class EpisodeRecorder:
             self._model = env.unwrapped.sim.model
         self._log(env, frame, info)
         if info.get("knot_done") and isinstance(info.get("knot_final_info"), dict):
-            self.logger.log_text("events", "knot done: " + _outcome(info["knot_final_info"]))
+            self.logger.log_text("events", _outcome(info["knot_final_info"], "knot done"))
         if "failure_reason" in info:
-            self.logger.log_text("events", _outcome(info), level="INFO" if info.get("is_success") else "WARN")
+            self.logger.log_text(
+                "events", _outcome(info, "episode end"), level="INFO" if info.get("is_success") else "WARN"
+            )
 
     def close(self):
         """Flush; for a file, move it into place; for ``serve`` keep serving until Ctrl-C if ``block_on_close``."""
@@ -232,10 +234,10 @@ class EpisodeRecorder:
         return self._renderer.render()
 
 
-def _outcome(info: dict) -> str:
+def _outcome(info: dict, what: str) -> str:
     kt = info.get("knot_time")
     kt = "-" if kt is None else f"{kt:.3f} s"
     return (
-        f"episode end: class={info.get('knot_class')} holds={info.get('knot_holds')} knot_time={kt} "
+        f"{what}: class={info.get('knot_class')} holds={info.get('knot_holds')} knot_time={kt} "
         f"success={info.get('is_success')} failure={info.get('failure_reason')}"
     )

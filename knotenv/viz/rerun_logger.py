@@ -124,7 +124,7 @@ class RerunLogger:
     therefore lags by at most that many steps; :meth:`flush` sends at once).
     """
 
-    def __init__(self, stream: rr.RecordingStream, force_scale: float = 0.005, flush_every: int = 20):
+    def __init__(self, stream: rr.RecordingStream, force_scale: float = 0.005, flush_every: int = 50):
         if not isinstance(stream, rr.RecordingStream):
             raise TypeError(f"stream must be an rr.RecordingStream, got {type(stream).__name__}")
         if not force_scale > 0:

@@ -174,6 +174,9 @@ def draw(out_png: str, image, at: dict, static: dict, series: dict, step: int, p
         o, v = np.asarray(c["Arrows3D:origins"]) * mm, np.asarray(c["Arrows3D:vectors"]) * mm
         ax.quiver(*o.T, *v.T, color="magenta", lw=1.5, label="world/contacts (force on yarn)")
     ax.plot([], [], color="0.4", lw=2, label="world/mech/* (logged geoms × poses)")
+    fell = static.get("world/fell", {})
+    if "Boxes3D:half_sizes" in fell:  # the fell box, logged static, drawn like a mechanism body at the origin
+        _draw_body(ax, fell, {"Transform3D:quaternion": [0, 0, 0, 1], "Transform3D:translation": [0, 0, 0]}, mm)
     for ent, comps in at.items():
         if ent.startswith("world/mech/") and "Transform3D:translation" in comps:
             _draw_body(ax, static.get(ent, {}), comps, mm)
