@@ -1,5 +1,7 @@
-# The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores
-# (training ~18 min at ~100 env steps/s + periodic evals + the final evaluation at standard fidelity).
+# The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
+# 80k env steps (PPO rounds up to 81920) at the measured 80-170 env steps/s (docs/training.md) = 8-17 min,
+# plus periodic evals (~1-2 min) and the final evaluation (10 episodes x 2 policies at standard fidelity
+# + 10 at fast for the transfer gap, ~4-5 min). Expect ~15 min on 2 idle cores, ~25 min on busy shared ones.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
@@ -9,9 +11,9 @@ train:
   env_id: knotenv/SymmetricKnot-v0
   randomize: 1
   fidelity: fast
-  total_timesteps: 100000
+  total_timesteps: 80000
   n_envs: 2
-  vec_env: dummy        # measured faster than subproc on 2 shared cores (docs/training.md)
+  vec_env: dummy        # as fast as subproc on 2 shared cores, less overhead (docs/training.md)
   seed: 0
 residual:
   base: scripted-symmetric
@@ -27,11 +29,12 @@ ppo:
   gamma: 0.995
   gae_lambda: 0.95
   clip_range: 0.2
+  target_kl: 0.05       # stop an update early if the policy moves too far from its base
   log_std_init: -1.6    # std 0.2 -> 0.04 action units of exploration through scale 0.2
   net_arch: [128, 128]
 eval:
   freq: 10000
-  episodes: 5
+  episodes: 4
   fidelity: fast
 checkpoint:
   freq: 20000

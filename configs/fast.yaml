@@ -13,5 +13,5 @@ env:
     target_segments: 3
     neighbour_segments: 1
   sim:
-    timestep: 4.0e-4
-    frame_skip: 25
+    timestep: 5.0e-4
+    frame_skip: 20

@@ -26,6 +26,7 @@ ppo:
   gamma: 0.995
   gae_lambda: 0.95
   clip_range: 0.2
+  target_kl: 0.05       # stop an update early if the policy moves too far from its base
   log_std_init: -1.6
   net_arch: [128, 128]
 eval:
