@@ -72,7 +72,7 @@ def prepare(argv: list[str]):
         return resolve(run / "config.yaml", cli), run, True, args.rerun
     configs = args.config or [str(DEFAULT_CONFIG)]
     cfg = resolve(*configs, cli)
-    run = Path(args.run_dir) if args.run_dir else default_run_dir(configs[-1], ROOT / "runs")
+    run = Path(args.run_dir) if args.run_dir else default_run_dir(configs[0], ROOT / "runs")
     if (run / "config.yaml").exists():
         raise ConfigError(f"--run-dir {str(run)!r} already holds a run; pick a new folder or use --resume")
     return cfg, run, False, args.rerun

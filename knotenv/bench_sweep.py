@@ -19,8 +19,8 @@ from knotenv.bench_util import loglog_slope, summary
 from knotenv.config import ConfigError
 
 
-def mid_state(env, t_mid: float, t_home: float) -> tuple[dict, str]:
-    """State to time from, and a sentence saying where it came from."""
+def mid_state(env, t_mid: float, t_home: float) -> tuple[dict | None, str]:
+    """State to time from (None if this config is unstable even at rest), and where it came from."""
     policy = SymmetricKnotPolicy(env)
     obs, info = env.reset(seed=0)
     sim = env.unwrapped.sim
@@ -39,11 +39,11 @@ def mid_state(env, t_mid: float, t_home: float) -> tuple[dict, str]:
     env.reset(seed=0)
     sim = env.unwrapped.sim
     sim.set_ctrl(sim.ctrl_default)
-    sim.step(max(1, int(round(t_home / sim.timestep))))
-    return sim.get_state(), (
-        f"home ctrl held for {t_home:.2f} s (the scripted episode ended at "
-        f"{info['sim_time']:.3f} s before {t_mid} s: {reason})"
-    )
+    why = f"the scripted episode ended at {info['sim_time']:.3f} s before {t_mid} s: {reason}"
+    if not sim.step(max(1, int(round(t_home / sim.timestep)))):
+        return None, f"unstable: {why}; holding the home ctrl for {t_home:.2f} s went unstable too"
+    sim.update_grasps()
+    return sim.get_state(), f"home ctrl held for {t_home:.2f} s ({why})"
 
 
 class _Point:
@@ -61,6 +61,11 @@ class _Point:
             self.skipped = str(e)
             return
         self.state, self.source = mid_state(self.env, t_mid, t_home)
+        if self.state is None:
+            self.skipped = self.source
+            self.env.close()
+            return
+        self.bad_steps = 0  # mj_step calls that raised MuJoCo's bad-qacc warning (it then resets the data)
         sim = self.env.unwrapped.sim
         sim.set_state(self.state)
         self.ncon, self.nefc = int(sim.data.ncon), int(sim.data.nefc)
@@ -69,12 +74,14 @@ class _Point:
         sim = self.env.unwrapped.sim
         m, d = sim.model, sim.data
         sim.set_state(self.state)
+        w0 = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
         c, t = time.thread_time(), time.perf_counter()
         for _ in range(steps):
             mujoco.mj_step(m, d)
         self.per_step.append((time.perf_counter() - t) / steps)
         self.cpu_per_step.append((time.thread_time() - c) / steps)
-        self.finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        self.bad_steps += int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number - w0)
+        self.finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) and self.bad_steps == 0
 
     def result(self, steps: int) -> dict:
         out = {"key": self.key, "value": self.value, "count": self.count}
@@ -93,11 +100,19 @@ class _Point:
             "cpu_time_per_step_s": summary(self.cpu_per_step),
             "model": {"nbody": m.nbody, "ngeom": m.ngeom, "nv": m.nv, "ncon": self.ncon, "nefc": self.nefc},
             "finite": self.finite,
+            "bad_qacc_steps": self.bad_steps,
         }
 
 
+def _usable(points: list[dict]) -> list[dict]:
+    """Points the slope is fitted to: timed and stable; only those timed from the scripted episode if >= 2 are."""
+    ok = [p for p in points if "skipped" not in p and p["finite"]]
+    scripted = [p for p in ok if p["state"].startswith("scripted")]
+    return scripted if len(scripted) >= 2 else ok
+
+
 def _slope(points: list[dict], field: str = "time_per_step_s") -> float | None:
-    ok = [p for p in points if "skipped" not in p]
+    ok = _usable(points)
     return loglog_slope([p["count"] for p in ok], [p[field]["median"] for p in ok])
 
 
@@ -140,6 +155,7 @@ def cost_growth(
             "key": "yarn.segments",
             "points": seg,
             "loglog_slope": _slope(seg),
+            "slope_counts": [p["count"] for p in _usable(seg)],
             "loglog_slope_cpu": _slope(seg, "cpu_time_per_step_s"),
         },
         "warps": {
@@ -147,6 +163,7 @@ def cost_growth(
             "count": "warps in the window = 2 + 2 * n_neighbours",
             "points": war,
             "loglog_slope": _slope(war),
+            "slope_counts": [p["count"] for p in _usable(war)],
             "loglog_slope_cpu": _slope(war, "cpu_time_per_step_s"),
         },
     }

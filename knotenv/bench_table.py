@@ -97,7 +97,7 @@ def print_tables(res: dict, console: Console | None = None):
                     f"{pt['time_per_step_s']['median'] * 1e6:.0f}",
                     f"{pt['cpu_time_per_step_s']['median'] * 1e6:.0f}",
                     str(pt["model"]["ncon"]),
-                    pt["state_short"],
+                    pt["state_short"] + ("" if pt["finite"] else " (went unstable)"),
                 )
         fmt = lambda x: "-" if x is None else f"{x:.2f}"
         s.add_row(f"{name}: log-log slope", "", "", fmt(blk["loglog_slope"]), fmt(blk["loglog_slope_cpu"]), "", "")

@@ -52,6 +52,7 @@ _GRIP = tuple(i for i, a in enumerate(ACTUATORS) if a in ("finger_grip", "pile_g
 SETTLE_TIME = 0.06  # s the released, seated knot must stay so before the pull test
 KNOT_RADIUS = 2.5e-3  # m: yarn within this xy distance of a target warp belongs to the knot
 DROP_DISTANCE = 0.03  # m: a yarn point this far from the knot site means the yarn is lost
+LOOSE_TIME = 0.3  # s a yarn may lie released and unknotted before the episode fails
 
 
 class KnotEnv(gym.Env):
@@ -132,9 +133,11 @@ class KnotEnv(gym.Env):
         else:
             self.sim.reset()
         self._episode += 1
+        self._capture()
         self._knot = self._observe_knot()
         self._phi = potential(self._knot.knot_class, self._knot.wraps, False, self.cfg.task.target)
         self._released_since = None
+        self._loose_since = None
         self._first_grasp = None
         self._pull = None
         self._failure = None
@@ -161,8 +164,9 @@ class KnotEnv(gym.Env):
             truncated = True
             self._failure = "unstable"
         else:
+            self._capture()
             self._knot = self._observe_knot()
-            grasps = self.sim.grasp_active()
+            grasps = self._snap["grasps"]
             if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
                 self._first_grasp = self.sim.time
             self._failure = self._check_failure()
@@ -171,6 +175,7 @@ class KnotEnv(gym.Env):
             elif self._ready_for_pull(grasps):
                 res = pull_test(self.sim, task.pull_force, task.pull_duration, task.seat_tolerance, KNOT_RADIUS)
                 self._pull = res
+                self._capture()
                 if res.unstable:
                     truncated, self._failure = True, "unstable"
                 else:
@@ -190,7 +195,7 @@ class KnotEnv(gym.Env):
             phi = self._phi
         terms = reward_terms(task, phi=phi, phi_prev=self._phi, success=success,
                              failure=bool(terminated and self._failure and self._failure != "time limit"),
-                             tensions=self.sim.warp_tensions() if not unstable else np.zeros(0),
+                             tensions=self._snap["tensions"] if not unstable else np.zeros(0),
                              nominal_tension=self.cfg.warp.tension, action=a)
         self._phi = phi
         reward = float(sum(terms.values()))
@@ -202,22 +207,32 @@ class KnotEnv(gym.Env):
         return self._obs(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ internals
+    def _capture(self):
+        """Read the simulator once per env step; every later use in the step shares this snapshot."""
+        s = self.sim
+        self._snap = {"yarn": s.yarn_points(), "warps": s.warp_points(), "tensions": s.warp_tensions(),
+                      "grasps": s.grasp_active()}
+
     def _observe_knot(self) -> KnotState:
-        w = self.sim.warp_points()
+        w = self._snap["warps"]
         tl, tr = self.sim.target_warps
-        return observe_knot(self.sim.yarn_points(), w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
+        return observe_knot(self._snap["yarn"], w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
 
     def _check_failure(self) -> str | None:
-        yarn = self.sim.yarn_points()
-        if np.max(np.linalg.norm(yarn - self.knot_site, axis=1)) > DROP_DISTANCE:
+        snap = self._snap
+        if np.max(np.linalg.norm(snap["yarn"] - self.knot_site, axis=1)) > DROP_DISTANCE:
             return "yarn dropped"
-        if np.max(self.sim.warp_tensions()) > self.cfg.warp.break_tension:
+        if np.max(snap["tensions"]) > self.cfg.warp.break_tension:
             return "warp tension over break limit"
-        if self._first_grasp is not None and not any(self.sim.grasp_active().values()):
-            d = self.sim.data
-            held = any(d.eq_active[e] for e in self.sim.handlers.values())
-            if not held and self._knot.knot_class == "none" and self._released_since is None:
-                self._released_since = -1.0  # marks "released without a knot"; give it a moment
+        d = self.sim.data
+        held = any(snap["grasps"].values()) or any(d.eq_active[e] for e in self.sim.handlers.values())
+        if self._first_grasp is not None and not held and self._knot.knot_class == "none":
+            if self._loose_since is None:
+                self._loose_since = self.sim.time
+            elif self.sim.time - self._loose_since >= LOOSE_TIME:
+                return "released without a knot"
+        else:
+            self._loose_since = None
         return None
 
     def _ready_for_pull(self, grasps: dict) -> bool:
@@ -227,7 +242,7 @@ class KnotEnv(gym.Env):
         if self._knot.knot_class == "none" or self._knot.height >= self.cfg.task.seated_height:
             self._released_since = None
             return False
-        if self._released_since is None or self._released_since < 0:
+        if self._released_since is None:
             self._released_since = self.sim.time
         return self.sim.time - self._released_since >= SETTLE_TIME
 
@@ -237,12 +252,12 @@ class KnotEnv(gym.Env):
         lo, hi = s.ctrl_lo, s.ctrl_hi
         q = 2.0 * (s.joint_positions() - lo) / (hi - lo) - 1.0
         qd = s.joint_velocities() / (hi - lo) / 10.0
-        yarn = s.yarn_points()
+        yarn = self._snap["yarn"]
         idx = np.linspace(0, len(yarn) - 1, t.yarn_keypoints).round().astype(int)
-        w = s.warp_points()
+        w = self._snap["warps"]
         tl, tr = s.target_warps
         widx = np.linspace(0, w.shape[1] - 1, t.warp_keypoints).round().astype(int)
-        g = s.grasp_active()
+        g = self._snap["grasps"]
         parts = [q, qd, ((yarn[idx] - site) * 1e3).ravel(), ((w[tl, widx] - site) * 1e3).ravel(),
                  ((w[tr, widx] - site) * 1e3).ravel(),
                  np.array([g["grasp_l"], g["grasp_r"], g["pile_0"], g["pile_1"]], dtype=float),
@@ -285,7 +300,7 @@ class KnotEnv(gym.Env):
             "unstable": bool(unstable),
             "sim_time": float(self.sim.time),
             "knot_time": knot_time,
-            "warp_tension": self.sim.warp_tensions()[list(self.sim.target_warps)].tolist() if not unstable else [],
+            "warp_tension": self._snap["tensions"][list(self.sim.target_warps)].tolist() if not unstable else [],
         }
 
     def render(self):

@@ -127,6 +127,7 @@ class FinalEvalSection:
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     seed: int = F(10_000, 0, 2**31 - 1, "evaluation seed (disjoint from training seeds)")
     baseline: str = F("scripted-symmetric", choices=("scripted-symmetric", "scripted-asymmetric", "random", "none"))
+    rerun_episodes: int = F(0, 0, 10**5, "with --rerun: record only the first K episodes per policy; 0 = all")
 
 
 @dataclass

@@ -158,7 +158,8 @@ def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> d
         "randomize": cfg.final_randomize,
         "config": dict(cfg.env) or None,
     }
-    report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", rerun=rerun, **common)
+    rec = {"rerun": rerun, "rerun_episodes": fe.rerun_episodes or None} if rerun else {}
+    report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", **rec, **common)
     out = {"eval": report}
     if fe.transfer and cfg.train.fidelity != fe.fidelity:
         at_train = evaluate([model], fidelity=cfg.train.fidelity, json_out=run / "eval_train_fidelity.json", **common)
