@@ -184,7 +184,12 @@ def _check_field(path: str, f: dataclasses.Field, value):
 
 
 def _check_pair(path: str, value):
-    if not isinstance(value, tuple) or len(value) != 2 or not all(math.isfinite(v) for v in value) or value[0] >= value[1]:
+    if (
+        not isinstance(value, tuple)
+        or len(value) != 2
+        or not all(math.isfinite(v) for v in value)
+        or value[0] >= value[1]
+    ):
         raise ConfigError(f"{path}={value!r} must be a (low, high) pair of finite numbers with low < high")
 
 
@@ -341,7 +346,10 @@ def to_dict(cfg) -> dict[str, Any]:
             return list(v)
         return v
 
-    return {k: ({kk: conv(vv) for kk, vv in v.items()} if isinstance(v, dict) else conv(v)) for k, v in dataclasses.asdict(cfg).items()}
+    return {
+        k: ({kk: conv(vv) for kk, vv in v.items()} if isinstance(v, dict) else conv(v))
+        for k, v in dataclasses.asdict(cfg).items()
+    }
 
 
 __all__ = [

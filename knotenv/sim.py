@@ -52,7 +52,9 @@ class Simulator:
         self.warp_geoms = []
         for k in range(self.n_warps):
             nseg = cfg.warp.target_segments if k in self.target_warps else cfg.warp.neighbour_segments
-            self.warp_geoms.append(np.array([name(m, mujoco.mjtObj.mjOBJ_GEOM, f"loom/w{k}_g{s}") for s in range(nseg)]))
+            self.warp_geoms.append(
+                np.array([name(m, mujoco.mjtObj.mjOBJ_GEOM, f"loom/w{k}_g{s}") for s in range(nseg)])
+            )
         self.warp_points_m = cfg.warp.target_segments + 1
         self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
         self.grasps = {}
@@ -121,8 +123,9 @@ class Simulator:
         """Centre-line of the pile as the pile preparation system presents it (inverted U)."""
         c, w = self.cfg, self.cfg.weaver
         center = np.array([0.0, w.present_y, c.fell.z_top + w.knot_height]) + np.asarray(self.pose.yarn_offset)
-        return inverted_u(c.yarn.length, c.yarn.segments, w.present_half_width, w.present_bend, center,
-                          self.pose.yarn_yaw)
+        return inverted_u(
+            c.yarn.length, c.yarn.segments, w.present_half_width, w.present_bend, center, self.pose.yarn_yaw
+        )
 
     def _present_pile(self):
         """Shape the yarn and let the pile handler hold it at both ends and the middle."""
@@ -210,7 +213,9 @@ class Simulator:
         """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
         if eq_id in self._pile_eqs:
             w = self.cfg.weaver
-            return abs(delta[0]) < w.pile_jaw_half_width and abs(delta[1]) < cap and abs(delta[2]) < w.pile_jaw_half_height
+            return (
+                abs(delta[0]) < w.pile_jaw_half_width and abs(delta[1]) < cap and abs(delta[2]) < w.pile_jaw_half_height
+            )
         return float(np.linalg.norm(delta)) < cap
 
     def grasp_active(self) -> dict[str, bool]:

@@ -105,9 +105,7 @@ def reduce_word(word: Iterable[Crossing]) -> list[Crossing]:
 _SYM = parse_word("L-under←, L-over→, R-over→, R-under←")
 _ASYM = parse_word("L-under←, L-over→, R-under→")
 SYMMETRIC_WORDS = frozenset({tuple(_SYM), tuple(reverse_word(_SYM))})
-ASYMMETRIC_WORDS = frozenset(
-    tuple(w) for a in (_ASYM, mirror_word(_ASYM)) for w in (a, reverse_word(a))
-)
+ASYMMETRIC_WORDS = frozenset(tuple(w) for a in (_ASYM, mirror_word(_ASYM)) for w in (a, reverse_word(a)))
 
 
 def _points(a: np.ndarray) -> np.ndarray:
@@ -198,7 +196,9 @@ def crossings(
     return reduce_word(word) if reduce else word
 
 
-def knot_span(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE) -> tuple[int, int]:
+def knot_span(
+    yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE
+) -> tuple[int, int]:
     """Index range (first, last) of the yarn points that are interlaced with the warps.
 
     From the segment of the first crossing to the segment after the last one, within
@@ -240,15 +240,17 @@ def _class_of(word: Sequence[Crossing], n_between: int) -> str:
     return "none"
 
 
-def classify(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray,
-             tail_clearance: float | None = TAIL_CLEARANCE) -> str:
+def classify(
+    yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray, tail_clearance: float | None = TAIL_CLEARANCE
+) -> str:
     """Return "symmetric", "asymmetric" or "none" (see module docstring)."""
     word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance)
     return _class_of(word, _n_tails_between(yarn, left_warp, right_warp, tail_clearance))
 
 
-def analyze(yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray,
-            tail_clearance: float | None = TAIL_CLEARANCE) -> dict:
+def analyze(
+    yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray, tail_clearance: float | None = TAIL_CLEARANCE
+) -> dict:
     """Class, reduced word (strings), wraps (L, R) and the tail condition."""
     word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance)
     n_between = _n_tails_between(yarn, left_warp, right_warp, tail_clearance)

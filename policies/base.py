@@ -14,8 +14,9 @@ import numpy as np
 
 
 class Policy(Protocol):
-    def predict(self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+    def predict(
+        self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]: ...
 
 
 class RandomPolicy:

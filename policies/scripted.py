@@ -93,9 +93,13 @@ class ScriptedKnotPolicy:
     # ------------------------------------------------------------------ internals
     def _events(self, f: dict) -> dict[str, bool]:
         g = f["grip_state"]
-        return {"fingers_hold": bool(g[0] and g[1]), "pile_holds": bool(g[2] and g[3]),
-                "pile_holds_any": bool(g[2] or g[3]), "fingers_free": bool(not g[0] and not g[1]),
-                "all_free": bool(not g.any())}
+        return {
+            "fingers_hold": bool(g[0] and g[1]),
+            "pile_holds": bool(g[2] and g[3]),
+            "pile_holds_any": bool(g[2] or g[3]),
+            "fingers_free": bool(not g[0] and not g[1]),
+            "all_free": bool(not g.any()),
+        }
 
     def _closed_loop(self, f: dict, targets: dict, phase: Phase) -> dict:
         t = dict(targets)
@@ -197,8 +201,17 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
         lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
-            Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
-                                      "finger_r_rot": 0.08, "spreader_reach": 0.0}),
+            Phase(
+                "legs_back",
+                0.22,
+                {
+                    "finger_l_slide": back,
+                    "finger_r_slide": back,
+                    "finger_l_rot": 0.08,
+                    "finger_r_rot": 0.08,
+                    "spreader_reach": 0.0,
+                },
+            ),
             Phase("spread", 0.10, {"spreader_open": 1.5e-3}),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_in}),
             Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
@@ -207,8 +220,11 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
             Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
             Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
             Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
-            Phase("tighten", 0.15, {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3,
-                                    "spreader_open": 0.0}),
+            Phase(
+                "tighten",
+                0.15,
+                {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0},
+            ),
             Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
             Phase("push_down", 0.30, {"arm_z": push}),
             Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
@@ -234,8 +250,11 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
             Phase("right_to_gap", 0.12, {"finger_r_rot": th_gap}),
-            Phase("legs_back", 0.22, {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08,
-                                      "spreader_reach": 0.0}),
+            Phase(
+                "legs_back",
+                0.22,
+                {"finger_l_slide": back, "finger_r_slide": back, "finger_l_rot": 0.08, "spreader_reach": 0.0},
+            ),
             Phase("spread", 0.10, {"spreader_open": self.spread}),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
             Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
@@ -244,8 +263,11 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
             Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
             Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
             Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
-            Phase("tighten", 0.15, {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3,
-                                    "spreader_open": 0.0}),
+            Phase(
+                "tighten",
+                0.15,
+                {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0},
+            ),
             Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
             Phase("push_down", 0.30, {"arm_z": push}),
             Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),

@@ -114,7 +114,7 @@ def test_randomization_changes_the_scene_within_its_ranges():
 def test_time_limit_truncates():
     e = gym.make("knotenv/SymmetricKnot-v0", config={"task.time_limit": 0.5}, **FAST)
     e.reset(seed=0)
-    for i in range(100):
+    for _i in range(100):
         _, _, te, tr, info = e.step(np.zeros(12, dtype=np.float32))
         if te or tr:
             break

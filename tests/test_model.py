@@ -43,8 +43,17 @@ def test_weaver_compiles_with_every_mechanism():
     m = weaver.build_weaver(cfg.weaver, cfg.warp).compile()
     names = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)}
     assert names == set(weaver.ACTUATORS)
-    for body in ("carriage", "spreader", "spreader_jl", "spreader_jr", "finger_l_arm", "finger_r_arm",
-                 "finger_l_tip", "finger_r_tip", "pile"):
+    for body in (
+        "carriage",
+        "spreader",
+        "spreader_jl",
+        "spreader_jr",
+        "finger_l_arm",
+        "finger_r_arm",
+        "finger_l_tip",
+        "finger_r_tip",
+        "pile",
+    ):
         assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body) >= 0
     # the two finger jaws share one grip drive and the spreader jaws one crank
     eqs = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_EQUALITY, i) for i in range(m.neq)}
@@ -57,8 +66,12 @@ def test_scene_attaches_parts_with_prefixes_and_counts():
     body_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody)]
     for prefix in ("loom/", "fell/", "yarn/", "weaver/"):
         assert any(n.startswith(prefix) for n in body_names), prefix
-    parts = (loom.build_warps(cfg.warp).compile(), yarn.build_yarn(cfg.yarn).compile(),
-             weaver.build_weaver(cfg.weaver, cfg.warp).compile(), loom.build_fell(cfg.fell, 0.02).compile())
+    parts = (
+        loom.build_warps(cfg.warp).compile(),
+        yarn.build_yarn(cfg.yarn).compile(),
+        weaver.build_weaver(cfg.weaver, cfg.warp).compile(),
+        loom.build_fell(cfg.fell, 0.02).compile(),
+    )
     assert m.nbody == 1 + sum(p.nbody - 1 for p in parts)
     assert m.nu == sum(p.nu for p in parts)
 

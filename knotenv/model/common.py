@@ -32,8 +32,9 @@ RGBA = {
 }
 
 
-def add_position_actuator(spec: mujoco.MjSpec, name: str, joint: str, lo: float, hi: float, kp: float, kv: float,
-                          force: float | None = None):
+def add_position_actuator(
+    spec: mujoco.MjSpec, name: str, joint: str, lo: float, hi: float, kp: float, kv: float, force: float | None = None
+):
     """A position servo on ``joint`` with a control range equal to its travel."""
     act = spec.add_actuator()
     act.name = name

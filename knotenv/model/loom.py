@@ -10,8 +10,6 @@ top constraint force (see :func:`knotenv.sim.Simulator.warp_tensions`).
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
@@ -48,26 +46,48 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujo
         seg = length / nseg
         mass = cfg.linear_density * seg * cfg.mass_scale
         tens = spec.worldbody.add_body(name=f"w{k}_tensioner", pos=[x, 0.0, cfg.z_bottom])
-        tens.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[cfg.radius * 0.5, 0, 0], mass=mass,
-                      contype=0, conaffinity=0, group=3)
-        jt = tens.add_joint(name=f"w{k}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
-                            damping=1e-2, armature=1e-6)
+        tens.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[cfg.radius * 0.5, 0, 0],
+            mass=mass,
+            contype=0,
+            conaffinity=0,
+            group=3,
+        )
+        jt = tens.add_joint(
+            name=f"w{k}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], damping=1e-2, armature=1e-6
+        )
         del jt
         parent = tens
         for s in range(nseg):
             body = parent.add_body(name=f"w{k}_s{s}", pos=[0, 0, 0 if s == 0 else seg])
             for ax, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0])):
-                body.add_joint(name=f"w{k}_s{s}_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
-                               damping=cfg.joint_damping, armature=cfg.armature)
-            g = body.add_geom(name=f"w{k}_g{s}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                              fromto=[0, 0, 0, 0, 0, seg], size=[cfg.radius, 0, 0], mass=mass,
-                              rgba=RGBA["target_warp" if is_target else "warp"],
-                              friction=[cfg.friction, 0.005, 0.0001])
+                body.add_joint(
+                    name=f"w{k}_s{s}_{ax}",
+                    type=mujoco.mjtJoint.mjJNT_HINGE,
+                    axis=axis,
+                    damping=cfg.joint_damping,
+                    armature=cfg.armature,
+                )
+            g = body.add_geom(
+                name=f"w{k}_g{s}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, 0, 0, seg],
+                size=[cfg.radius, 0, 0],
+                mass=mass,
+                rgba=RGBA["target_warp" if is_target else "warp"],
+                friction=[cfg.friction, 0.005, 0.0001],
+            )
             collision(g, WARP, SPREADER)
             parent = body
         parent.add_site(name=f"w{k}_top", pos=[0, 0, seg], size=[2e-4, 0, 0], group=3)
-        eq = spec.add_equality(name=f"w{k}_pin", type=mujoco.mjtEq.mjEQ_CONNECT,
-                               objtype=mujoco.mjtObj.mjOBJ_BODY, name1=f"w{k}_s{nseg - 1}", name2="world")
+        eq = spec.add_equality(
+            name=f"w{k}_pin",
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=f"w{k}_s{nseg - 1}",
+            name2="world",
+        )
         eq.data[0:3] = [0, 0, seg]
         eq.data[3:6] = [x, 0, cfg.z_top]
         eq.solref = [5.0 * timestep, 1.0]
@@ -87,12 +107,22 @@ def build_fell(cfg: FellConfig, width: float) -> mujoco.MjSpec:
     wr = cfg.weft_radius
     top = cfg.z_top - 2 * wr
     body = spec.worldbody.add_body(name="fell", pos=[0, 0, 0])
-    g = body.add_geom(name="fell_box", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      pos=[0, 0, top - cfg.thickness / 2], size=[width / 2, cfg.depth / 2, cfg.thickness / 2],
-                      rgba=RGBA["fell"], friction=[0.8, 0.005, 0.0001])
+    g = body.add_geom(
+        name="fell_box",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[0, 0, top - cfg.thickness / 2],
+        size=[width / 2, cfg.depth / 2, cfg.thickness / 2],
+        rgba=RGBA["fell"],
+        friction=[0.8, 0.005, 0.0001],
+    )
     collision(g, FELL, 0)
-    w = body.add_geom(name="weft", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                      fromto=[-width / 2, 0, top + wr, width / 2, 0, top + wr], size=[wr, 0, 0],
-                      rgba=RGBA["weft"], friction=[0.8, 0.005, 0.0001])
+    w = body.add_geom(
+        name="weft",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[-width / 2, 0, top + wr, width / 2, 0, top + wr],
+        size=[wr, 0, 0],
+        rgba=RGBA["weft"],
+        friction=[0.8, 0.005, 0.0001],
+    )
     collision(w, FELL, 0)
     return spec

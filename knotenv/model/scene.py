@@ -65,21 +65,30 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     s.attach(loom.build_warps(cfg.warp, pose.warp_dx, cfg.sim.timestep), prefix="loom/", frame=s.worldbody.add_frame())
     s.attach(loom.build_fell(cfg.fell, width), prefix="fell/", frame=s.worldbody.add_frame())
     center = np.array([0.0, cfg.weaver.present_y, z0]) + np.asarray(pose.yarn_offset)
-    s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/",
-             frame=s.worldbody.add_frame())
+    s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/", frame=s.worldbody.add_frame())
     s.attach(weaver.build_weaver(cfg.weaver, cfg.warp), prefix="weaver/", frame=s.worldbody.add_frame(pos=[0, 0, z0]))
 
     n = cfg.yarn.segments
     for name, body, seg in GRASPS:
         idx = seg % n
-        eq = s.add_equality(name=name, type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_BODY,
-                            name1=f"yarn/seg{idx}", name2=body)
+        eq = s.add_equality(
+            name=name,
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=f"yarn/seg{idx}",
+            name2=body,
+        )
         eq.active = False
         eq.solref = [cfg.weaver.grip_solref, 1.0]
     m = n // 2
     for name, idx in (("handler_0", 0), ("handler_1", n - 1), ("handler_mid", m)):
-        eq = s.add_equality(name=name, type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_BODY,
-                            name1=f"yarn/seg{idx}", name2="world")
+        eq = s.add_equality(
+            name=name,
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=f"yarn/seg{idx}",
+            name2="world",
+        )
         eq.active = True
         eq.solref = [cfg.weaver.grip_solref, 1.0]
     for side, idx in (("l", 0), ("r", n - 1)):
@@ -95,8 +104,9 @@ def _cameras(s: mujoco.MjSpec, cfg: KnotEnvConfig):
     s.worldbody.add_camera(name="front", pos=[0, -d, zc], xyaxes=[1, 0, 0, 0, 0, 1], fovy=22)
     s.worldbody.add_camera(name="side", pos=[d, 0, zc], xyaxes=[0, 1, 0, 0, 0, 1], fovy=22)
     s.worldbody.add_camera(name="top", pos=[0, 0, z + 0.025], xyaxes=[1, 0, 0, 0, 1, 0], fovy=40)
-    s.worldbody.add_camera(name="closeup", pos=[0.012, -0.03, z + 0.012], xyaxes=[0.93, 0.37, 0, -0.1, 0.25, 0.96],
-                           fovy=30)
+    s.worldbody.add_camera(
+        name="closeup", pos=[0.012, -0.03, z + 0.012], xyaxes=[0.93, 0.37, 0, -0.1, 0.25, 0.96], fovy=30
+    )
 
 
 def compile_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjModel:

@@ -36,10 +36,18 @@ from knotenv.model.common import FINGER, PUSHER, RGBA, SPREADER, add_position_ac
 JAW_OPEN = 0.6e-3  # gripper jaw travel, m
 
 ACTUATORS = (
-    "arm_x", "arm_y", "arm_z",
-    "spreader_reach", "spreader_open",
-    "finger_l_slide", "finger_l_rot", "finger_r_slide", "finger_r_rot",
-    "finger_grip", "pile_reach", "pile_grip",
+    "arm_x",
+    "arm_y",
+    "arm_z",
+    "spreader_reach",
+    "spreader_open",
+    "finger_l_slide",
+    "finger_l_rot",
+    "finger_r_slide",
+    "finger_r_rot",
+    "finger_grip",
+    "pile_reach",
+    "pile_grip",
 )
 
 
@@ -65,17 +73,40 @@ def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
     by.add_geom(type=sph, size=[1e-3, 0, 0], mass=m_car, contype=0, conaffinity=0, group=3)
     car = by.add_body(name="carriage", gravcomp=gc)
     car.add_joint(name="arm_z", type=slide, axis=[0, 0, 1], range=[-r, r], damping=0.5)
-    car.add_geom(name="carriage_box", type=box, pos=[0, -0.016, 0.03], size=[0.01, 0.003, 0.004], mass=m_car,
-                 rgba=RGBA["mech"], contype=0, conaffinity=0, group=3)
+    car.add_geom(
+        name="carriage_box",
+        type=box,
+        pos=[0, -0.016, 0.03],
+        size=[0.01, 0.003, 0.004],
+        mass=m_car,
+        rgba=RGBA["mech"],
+        contype=0,
+        conaffinity=0,
+        group=3,
+    )
     # Pusher comb (the beater): a bar in front of the warp sheet plus tines through the central and
     # outer gaps, so it presses the whole knot (collar, wraps and tail exits) onto the fell.
     zc = cfg.pusher_z + 0.5e-3
-    bar = car.add_geom(name="pusher_bar", type=box, pos=[0, -1.5e-3, zc], size=[warp.pitch + 0.25e-3, 0.9e-3, 0.5e-3],
-                       mass=1e-3, rgba=RGBA["mech"], friction=[0.3, 0.005, 0.0001])
+    bar = car.add_geom(
+        name="pusher_bar",
+        type=box,
+        pos=[0, -1.5e-3, zc],
+        size=[warp.pitch + 0.25e-3, 0.9e-3, 0.5e-3],
+        mass=1e-3,
+        rgba=RGBA["mech"],
+        friction=[0.3, 0.005, 0.0001],
+    )
     collision(bar, PUSHER, 0)
     for k, x in enumerate((-warp.pitch, 0.0, warp.pitch)):
-        g = car.add_geom(name=f"pusher_tine{k}", type=box, pos=[x, 0.0, zc], size=[0.2e-3, 1.6e-3, 0.5e-3],
-                         mass=2e-4, rgba=RGBA["mech"], friction=[0.3, 0.005, 0.0001])
+        g = car.add_geom(
+            name=f"pusher_tine{k}",
+            type=box,
+            pos=[x, 0.0, zc],
+            size=[0.2e-3, 1.6e-3, 0.5e-3],
+            mass=2e-4,
+            rgba=RGBA["mech"],
+            friction=[0.3, 0.005, 0.0001],
+        )
         collision(g, PUSHER, 0)
     for name in ("arm_x", "arm_y", "arm_z"):
         add_position_actuator(spec, name, name, -r, r, cfg.arm_kp, _kv(cfg.arm_kp, 3 * m_car), cfg.arm_force)
@@ -85,24 +116,48 @@ def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
     lo, hi = cfg.spreader_reach_range
     sp = car.add_body(name="spreader", pos=[0, 0, cfg.spreader_z - cfg.knot_height], gravcomp=gc)
     sp.add_joint(name="spreader_reach", type=slide, axis=[0, 1, 0], range=[lo, hi], ref=0.0, damping=0.05)
-    sp.add_geom(type=box, pos=[0, -6e-3, 0], size=[0.6e-3, 4e-3, 0.4e-3], mass=m_sp, rgba=RGBA["spreader"],
-                contype=0, conaffinity=0)
+    sp.add_geom(
+        type=box,
+        pos=[0, -6e-3, 0],
+        size=[0.6e-3, 4e-3, 0.4e-3],
+        mass=m_sp,
+        rgba=RGBA["spreader"],
+        contype=0,
+        conaffinity=0,
+    )
     olo, ohi = cfg.spreader_open_range
     for side, sx in (("l", -1), ("r", 1)):
         jb = sp.add_body(name=f"spreader_j{side}", gravcomp=gc)
         jb.add_joint(name=f"spreader_j{side}", type=slide, axis=[sx, 0, 0], range=[olo, ohi], damping=0.02)
-        g = jb.add_geom(name=f"spreader_jaw_{side}", type=cap, fromto=[sx * 0.3e-3, 0, -2e-3, sx * 0.3e-3, 0, 2e-3],
-                        size=[0.25e-3, 0, 0], mass=m_sp / 4, rgba=RGBA["spreader"], friction=[0.3, 0.005, 0.0001])
+        g = jb.add_geom(
+            name=f"spreader_jaw_{side}",
+            type=cap,
+            fromto=[sx * 0.3e-3, 0, -2e-3, sx * 0.3e-3, 0, 2e-3],
+            size=[0.25e-3, 0, 0],
+            mass=m_sp / 4,
+            rgba=RGBA["spreader"],
+            friction=[0.3, 0.005, 0.0001],
+        )
         collision(g, SPREADER, 0)
-        jb.add_geom(type=box, pos=[sx * 0.3e-3, -3e-3, 0], size=[0.2e-3, 3e-3, 0.3e-3], mass=m_sp / 8,
-                    rgba=RGBA["spreader"], contype=0, conaffinity=0)
-    eq = spec.add_equality(name="spreader_crank", type=mujoco.mjtEq.mjEQ_JOINT, name1="spreader_jr",
-                           name2="spreader_jl")
+        jb.add_geom(
+            type=box,
+            pos=[sx * 0.3e-3, -3e-3, 0],
+            size=[0.2e-3, 3e-3, 0.3e-3],
+            mass=m_sp / 8,
+            rgba=RGBA["spreader"],
+            contype=0,
+            conaffinity=0,
+        )
+    eq = spec.add_equality(
+        name="spreader_crank", type=mujoco.mjtEq.mjEQ_JOINT, name1="spreader_jr", name2="spreader_jl"
+    )
     eq.data[0:5] = [0, 1, 0, 0, 0]
-    add_position_actuator(spec, "spreader_reach", "spreader_reach", lo, hi, cfg.spreader_kp,
-                          _kv(cfg.spreader_kp, m_sp), 5.0)
-    add_position_actuator(spec, "spreader_open", "spreader_jl", olo, ohi, cfg.spreader_kp,
-                          _kv(cfg.spreader_kp, m_sp / 2), 5.0)
+    add_position_actuator(
+        spec, "spreader_reach", "spreader_reach", lo, hi, cfg.spreader_kp, _kv(cfg.spreader_kp, m_sp), 5.0
+    )
+    add_position_actuator(
+        spec, "spreader_open", "spreader_jl", olo, ohi, cfg.spreader_kp, _kv(cfg.spreader_kp, m_sp / 2), 5.0
+    )
 
     # --- cylindrical knotting fingers --------------------------------------------------------
     m_f = 2e-3
@@ -110,34 +165,79 @@ def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
     rlo, rhi = cfg.finger_rot_range
     tip_x, tip_z = cfg.finger_tip_dx, cfg.finger_tip_dz
     for side, sx in (("l", -1), ("r", 1)):
-        fb = car.add_body(name=f"finger_{side}", pos=[sx * cfg.finger_axis_x, cfg.present_y, cfg.finger_axis_z],
-                          gravcomp=gc)
+        fb = car.add_body(
+            name=f"finger_{side}", pos=[sx * cfg.finger_axis_x, cfg.present_y, cfg.finger_axis_z], gravcomp=gc
+        )
         fb.add_joint(name=f"finger_{side}_slide", type=slide, axis=[0, 1, 0], range=[slo, shi], damping=0.05)
-        fb.add_geom(type=cap, fromto=[0, -0.012, 0, 0, -1e-3, 0], size=[0.4e-3, 0, 0], mass=m_f,
-                    rgba=RGBA["finger"], contype=0, conaffinity=0, group=3)
+        fb.add_geom(
+            type=cap,
+            fromto=[0, -0.012, 0, 0, -1e-3, 0],
+            size=[0.4e-3, 0, 0],
+            mass=m_f,
+            rgba=RGBA["finger"],
+            contype=0,
+            conaffinity=0,
+            group=3,
+        )
         rb = fb.add_body(name=f"finger_{side}_arm", gravcomp=gc)
         # Left hinge about +y, right about −y: positive rotation swings both tips inward (mirror pair).
-        rb.add_joint(name=f"finger_{side}_rot", type=hinge, axis=[0, -sx, 0], range=[rlo, rhi], damping=2e-5,
-                     armature=1e-7)
+        rb.add_joint(
+            name=f"finger_{side}_rot", type=hinge, axis=[0, -sx, 0], range=[rlo, rhi], damping=2e-5, armature=1e-7
+        )
         tx = -sx * cfg.finger_tip_dx  # inward
-        rb.add_geom(type=cap, fromto=[0, -1e-3, 0, tx, -1e-3, tip_z], size=[0.3e-3, 0, 0], mass=m_f / 2,
-                    rgba=RGBA["finger"], contype=0, conaffinity=0)
+        rb.add_geom(
+            type=cap,
+            fromto=[0, -1e-3, 0, tx, -1e-3, tip_z],
+            size=[0.3e-3, 0, 0],
+            mass=m_f / 2,
+            rgba=RGBA["finger"],
+            contype=0,
+            conaffinity=0,
+        )
         tip = rb.add_body(name=f"finger_{side}_tip", pos=[tx, 0, tip_z], gravcomp=gc)
-        g = tip.add_geom(name=f"finger_{side}_pad", type=sph, pos=[0, -0.9e-3, 0], size=[0.35e-3, 0, 0],
-                         mass=m_f / 4, rgba=RGBA["tip"])
+        g = tip.add_geom(
+            name=f"finger_{side}_pad",
+            type=sph,
+            pos=[0, -0.9e-3, 0],
+            size=[0.35e-3, 0, 0],
+            mass=m_f / 4,
+            rgba=RGBA["tip"],
+        )
         collision(g, FINGER, 0)
         tip.add_site(name=f"finger_{side}_grip", pos=[0, 0, 0], size=[0.3e-3, 0, 0], group=3)
         jaw = tip.add_body(name=f"finger_{side}_jawb", gravcomp=gc)  # moving jaw; the grasp acts on the tip
         jaw.add_joint(name=f"finger_{side}_jaw", type=slide, axis=[0, 0, 1], range=[0, JAW_OPEN], damping=1e-3)
-        jaw.add_geom(type=box, pos=[0, -0.5e-3, 0.45e-3], size=[0.3e-3, 0.3e-3, 0.1e-3], mass=m_f / 8,
-                     rgba=RGBA["tip"], contype=0, conaffinity=0)
-        add_position_actuator(spec, f"finger_{side}_slide", f"finger_{side}_slide", slo, shi, cfg.finger_kp,
-                              _kv(cfg.finger_kp, 2 * m_f), cfg.finger_force)
+        jaw.add_geom(
+            type=box,
+            pos=[0, -0.5e-3, 0.45e-3],
+            size=[0.3e-3, 0.3e-3, 0.1e-3],
+            mass=m_f / 8,
+            rgba=RGBA["tip"],
+            contype=0,
+            conaffinity=0,
+        )
+        add_position_actuator(
+            spec,
+            f"finger_{side}_slide",
+            f"finger_{side}_slide",
+            slo,
+            shi,
+            cfg.finger_kp,
+            _kv(cfg.finger_kp, 2 * m_f),
+            cfg.finger_force,
+        )
         arm2 = tip_x**2 + tip_z**2
-        add_position_actuator(spec, f"finger_{side}_rot", f"finger_{side}_rot", rlo, rhi, cfg.finger_rot_kp,
-                              _kv(cfg.finger_rot_kp, m_f * arm2), 1.0)
-    eq = spec.add_equality(name="finger_gear", type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_r_jaw",
-                           name2="finger_l_jaw")
+        add_position_actuator(
+            spec,
+            f"finger_{side}_rot",
+            f"finger_{side}_rot",
+            rlo,
+            rhi,
+            cfg.finger_rot_kp,
+            _kv(cfg.finger_rot_kp, m_f * arm2),
+            1.0,
+        )
+    eq = spec.add_equality(name="finger_gear", type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_r_jaw", name2="finger_l_jaw")
     eq.data[0:5] = [0, 1, 0, 0, 0]
     add_position_actuator(spec, "finger_grip", "finger_l_jaw", 0.0, JAW_OPEN, 50.0, _kv(50.0, m_f / 2), 2.0)
 
@@ -146,14 +246,27 @@ def build_weaver(cfg: WeaverConfig, warp: WarpConfig) -> mujoco.MjSpec:
     plo, phi = cfg.pile_reach_range
     pb = car.add_body(name="pile", pos=[0, 0, cfg.pile_z - cfg.knot_height], gravcomp=gc)
     pb.add_joint(name="pile_reach", type=slide, axis=[0, 1, 0], range=[plo, phi], damping=0.05)
-    pb.add_geom(type=box, pos=[0, -5e-3, 1.2e-3], size=[0.5e-3, 4e-3, 0.3e-3], mass=m_p, rgba=RGBA["pile"],
-                contype=0, conaffinity=0)
+    pb.add_geom(
+        type=box,
+        pos=[0, -5e-3, 1.2e-3],
+        size=[0.5e-3, 4e-3, 0.3e-3],
+        mass=m_p,
+        rgba=RGBA["pile"],
+        contype=0,
+        conaffinity=0,
+    )
     pb.add_site(name="pile_grip", pos=[0, 0, 0], size=[0.3e-3, 0, 0], group=3)
     jb = pb.add_body(name="pile_jawb", gravcomp=gc)  # moving jaw; the grasp acts on the gripper body
     jb.add_joint(name="pile_jaw", type=slide, axis=[0, 0, 1], range=[0, JAW_OPEN], damping=1e-3)
-    jb.add_geom(type=box, pos=[0, -1e-3, 0.8e-3], size=[cfg.pile_jaw_half_width, 1e-3, 0.2e-3], mass=m_p / 3,
-                rgba=RGBA["pile"],
-                contype=0, conaffinity=0)
+    jb.add_geom(
+        type=box,
+        pos=[0, -1e-3, 0.8e-3],
+        size=[cfg.pile_jaw_half_width, 1e-3, 0.2e-3],
+        mass=m_p / 3,
+        rgba=RGBA["pile"],
+        contype=0,
+        conaffinity=0,
+    )
     add_position_actuator(spec, "pile_reach", "pile_reach", plo, phi, cfg.pile_kp, _kv(cfg.pile_kp, m_p), 3.0)
     add_position_actuator(spec, "pile_grip", "pile_jaw", 0.0, JAW_OPEN, 50.0, _kv(50.0, m_p / 3), 2.0)
     return spec

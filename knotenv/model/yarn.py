@@ -51,8 +51,11 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
     parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
     parent = root
     for i in range(m - 1, -1, -1):  # backward branch toward end 0; body frame at P_{i+1}, pointing to P_i
-        b = parent.add_body(name=f"seg{i}", pos=[0, 0, 0] if i == m - 1 else [seg, 0, 0],
-                            quat=[0, 0, 0, 1] if i == m - 1 else [1, 0, 0, 0])
+        b = parent.add_body(
+            name=f"seg{i}",
+            pos=[0, 0, 0] if i == m - 1 else [seg, 0, 0],
+            quat=[0, 0, 0, 1] if i == m - 1 else [1, 0, 0, 0],
+        )
         b.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, stiffness=k, damping=cfg.damping)
         _add_capsule(b, i, seg, mass, cfg, forward=False)
         parent = b
@@ -65,11 +68,16 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
 
 
 def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig, forward: bool):
-    g = body.add_geom(name=f"yg{i}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, seg, 0, 0],
-                      size=[cfg.radius, 0, 0], mass=mass, rgba=RGBA["yarn"],
-                      friction=[cfg.friction, 0.005, 0.0001], condim=3)
+    g = body.add_geom(
+        name=f"yg{i}",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, seg, 0, 0],
+        size=[cfg.radius, 0, 0],
+        mass=mass,
+        rgba=RGBA["yarn"],
+        friction=[cfg.friction, 0.005, 0.0001],
+        condim=3,
+    )
     collision(g, YARN, YARN_AFFINITY if cfg.self_collision else YARN_AFFINITY & ~YARN)
     body.gravcomp = 1.0
     del forward
-
-

@@ -58,8 +58,15 @@ LOOSE_TIME = 0.3  # s a yarn may lie released and unknotted before the episode f
 class KnotEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, target: str = "symmetric", randomize: int = 0, fidelity: str = "standard",
-                 config: Any = None, render_mode: str | None = None, camera: str = "closeup"):
+    def __init__(
+        self,
+        target: str = "symmetric",
+        randomize: int = 0,
+        fidelity: str = "standard",
+        config: Any = None,
+        render_mode: str | None = None,
+        camera: str = "closeup",
+    ):
         if randomize not in rnd.LEVELS:
             raise ValueError(f"randomize={randomize!r} is not allowed; choose one of {sorted(rnd.LEVELS)}")
         if render_mode not in (None, "rgb_array"):
@@ -83,8 +90,16 @@ class KnotEnv(gym.Env):
     # ------------------------------------------------------------------ layout
     @staticmethod
     def _make_layout(k: int, m: int) -> dict[str, slice]:
-        sizes = [("joint_pos", 12), ("joint_vel", 12), ("yarn_keypoints", 3 * k), ("warp_left", 3 * m),
-                 ("warp_right", 3 * m), ("grip_state", 4), ("wraps", 2), ("time", 1)]
+        sizes = [
+            ("joint_pos", 12),
+            ("joint_vel", 12),
+            ("yarn_keypoints", 3 * k),
+            ("warp_left", 3 * m),
+            ("warp_right", 3 * m),
+            ("grip_state", 4),
+            ("wraps", 2),
+            ("time", 1),
+        ]
         out, i = {}, 0
         for name, n in sizes:
             out[name] = slice(i, i + n)
@@ -183,8 +198,11 @@ class KnotEnv(gym.Env):
                     success = res.holds and res.class_before == task.target
                     terminated = True
                     if not success:
-                        self._failure = "pull test: knot did not hold" if res.class_before == task.target else (
-                            f"wrong class: {res.class_before}")
+                        self._failure = (
+                            "pull test: knot did not hold"
+                            if res.class_before == task.target
+                            else (f"wrong class: {res.class_before}")
+                        )
             if not (terminated or truncated) and self.sim.time >= task.time_limit - 1e-9:
                 truncated = True
                 self._failure = "time limit"
@@ -193,10 +211,16 @@ class KnotEnv(gym.Env):
         phi = potential(self._knot.knot_class, self._knot.wraps, seated, task.target)
         if unstable:
             phi = self._phi
-        terms = reward_terms(task, phi=phi, phi_prev=self._phi, success=success,
-                             failure=bool(terminated and self._failure and self._failure != "time limit"),
-                             tensions=self._snap["tensions"] if not unstable else np.zeros(0),
-                             nominal_tension=self.cfg.warp.tension, action=a)
+        terms = reward_terms(
+            task,
+            phi=phi,
+            phi_prev=self._phi,
+            success=success,
+            failure=bool(terminated and self._failure and self._failure != "time limit"),
+            tensions=self._snap["tensions"] if not unstable else np.zeros(0),
+            nominal_tension=self.cfg.warp.tension,
+            action=a,
+        )
         self._phi = phi
         reward = float(sum(terms.values()))
         info = self._info(unstable=unstable)
@@ -210,8 +234,12 @@ class KnotEnv(gym.Env):
     def _capture(self):
         """Read the simulator once per env step; every later use in the step shares this snapshot."""
         s = self.sim
-        self._snap = {"yarn": s.yarn_points(), "warps": s.warp_points(), "tensions": s.warp_tensions(),
-                      "grasps": s.grasp_active()}
+        self._snap = {
+            "yarn": s.yarn_points(),
+            "warps": s.warp_points(),
+            "tensions": s.warp_tensions(),
+            "grasps": s.grasp_active(),
+        }
 
     def _observe_knot(self) -> KnotState:
         w = self._snap["warps"]
@@ -258,10 +286,16 @@ class KnotEnv(gym.Env):
         tl, tr = s.target_warps
         widx = np.linspace(0, w.shape[1] - 1, t.warp_keypoints).round().astype(int)
         g = self._snap["grasps"]
-        parts = [q, qd, ((yarn[idx] - site) * 1e3).ravel(), ((w[tl, widx] - site) * 1e3).ravel(),
-                 ((w[tr, widx] - site) * 1e3).ravel(),
-                 np.array([g["grasp_l"], g["grasp_r"], g["pile_0"], g["pile_1"]], dtype=float),
-                 np.asarray(self._knot.wraps, dtype=float), np.array([s.time / t.time_limit])]
+        parts = [
+            q,
+            qd,
+            ((yarn[idx] - site) * 1e3).ravel(),
+            ((w[tl, widx] - site) * 1e3).ravel(),
+            ((w[tr, widx] - site) * 1e3).ravel(),
+            np.array([g["grasp_l"], g["grasp_r"], g["pile_0"], g["pile_1"]], dtype=float),
+            np.asarray(self._knot.wraps, dtype=float),
+            np.array([s.time / t.time_limit]),
+        ]
         obs = np.concatenate(parts).astype(np.float32)
         return np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
 

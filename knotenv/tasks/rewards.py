@@ -24,8 +24,17 @@ def potential(knot_class: str, wraps, seated: bool, target: str) -> float:
     return float(w + 0.5 * hit + 0.5 * (hit and seated))
 
 
-def reward_terms(cfg: TaskConfig, *, phi: float, phi_prev: float, success: bool, failure: bool,
-                 tensions: np.ndarray, nominal_tension: float, action: np.ndarray) -> dict[str, float]:
+def reward_terms(
+    cfg: TaskConfig,
+    *,
+    phi: float,
+    phi_prev: float,
+    success: bool,
+    failure: bool,
+    tensions: np.ndarray,
+    nominal_tension: float,
+    action: np.ndarray,
+) -> dict[str, float]:
     over = float(np.max(np.maximum(tensions - nominal_tension, 0.0)) / nominal_tension) if len(tensions) else 0.0
     return {
         "progress": cfg.w_progress * (phi - phi_prev),
