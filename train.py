@@ -60,6 +60,11 @@ def prepare(argv: list[str]):
     cli = {**_flag_overrides(args), **parse_kv(args.overrides)}
     if args.rerun is not None and not (args.rerun.endswith(".rrd") or args.rerun in ("spawn", "serve")):
         raise ConfigError(f"--rerun {args.rerun!r}: give a path ending in .rrd (or spawn / serve)")
+    if args.rerun is not None and args.rerun.endswith(".rrd"):
+        try:  # the recorder does not create folders; find out now, not after training
+            Path(args.rerun).resolve().parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError(f"--rerun {args.rerun!r}: cannot create its folder ({e})") from None
     if args.resume:
         run = Path(args.resume)
         if args.config or args.run_dir:

@@ -1,4 +1,5 @@
-# Residual PPO at randomize=2: the long experiment (about 2 h on 2 CPU cores; not part of CI).
+# Residual PPO at randomize=2: the long experiment (<= 2 h of training on 2 CPU cores, then ~15 min of
+# final evaluation; not part of CI, not run yet).
 #   python train.py --config configs/ppo_residual.yaml
 # Target: beat the scripted symmetric knot by >= 15 points at randomize=2 and lose <= 2 points at randomize=0
 # (docs/training.md has the evaluation commands).
@@ -8,7 +9,7 @@ train:
   env_id: knotenv/SymmetricKnot-v0
   randomize: 2
   fidelity: fast
-  total_timesteps: 700000   # ~100 env steps/s measured -> ~2 h of training
+  total_timesteps: 600000   # 85-170 env steps/s measured -> 1-2 h of training (docs/training.md)
   n_envs: 2
   vec_env: dummy
   seed: 0
@@ -30,11 +31,11 @@ ppo:
   log_std_init: -1.6
   net_arch: [128, 128]
 eval:
-  freq: 25000
+  freq: 50000
   episodes: 10
   fidelity: fast
 checkpoint:
-  freq: 25000
+  freq: 50000
 final_eval:
   episodes: 50
   fidelity: standard

@@ -120,9 +120,12 @@ def test_resume_refuses_config_changes(tmp_path, capsys):
 # ---------------------------------------------------------------------------------------- end to end
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory):
-    """One CLI run of 128 steps (residual PPO) with periodic eval, checkpoints and a 1-episode final eval."""
-    run = tmp_path_factory.mktemp("train") / "run"
-    rc = train_script.main(["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), *kv(TINY)])
+    """One CLI run of 128 steps (residual PPO): periodic eval, checkpoints, a 1-episode final eval recorded."""
+    base = tmp_path_factory.mktemp("train")
+    run = base / "run"
+    rrd = base / "rec" / "final.rrd"  # a folder that does not exist yet
+    argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), "--rerun", str(rrd), *kv(TINY)]
+    rc = train_script.main(argv)
     assert rc == 0
     return run
 
@@ -164,6 +167,8 @@ def test_run_folder_contents(trained_run):
     assert set(report["policies"]) == {str(run / "model.zip"), "scripted-symmetric"}
     for fig in report["policies"].values():
         assert fig["episodes"] == 1 and "success_rate" in fig
+    recorded = sorted(p.name for p in (run.parent / "rec").glob("*.rrd"))
+    assert recorded == ["final_model.rrd", "final_scripted-symmetric.rrd"]  # one per policy of the final eval
     with np.load(run / "eval" / "evaluations.npz") as d:
         assert list(d["timesteps"]) == [0, 64, 128]  # the untrained policy first
         assert d["successes"].shape == (3, 1)
