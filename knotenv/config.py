@@ -362,6 +362,8 @@ __all__ = [
     "WeaverConfig",
     "YarnConfig",
     "apply_overrides",
+    "flatten",
+    "load_yaml",
     "make_config",
     "parse_kv",
     "to_dict",

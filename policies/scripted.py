@@ -72,6 +72,25 @@ class ScriptedKnotPolicy:
     def plan(self) -> list[Phase]:
         raise NotImplementedError
 
+    def tighten_and_beat_up(self) -> list[Phase]:
+        """Shared second half: lower, hand the tails to the pile-end gripper, tighten, beat up, release."""
+        w = self.cfg.weaver
+        push = -(w.knot_height + w.pusher_z - 0.3e-3)  # comb down to 0.3 mm above the fell
+        lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
+        tighten = {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0}
+        return [
+            Phase("lower", 0.15, {"arm_z": lower}),
+            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
+            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
+            Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
+            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
+            Phase("tighten", 0.15, tighten),
+            Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
+            Phase("push_down", 0.30, {"arm_z": push}),
+            Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
+            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}),
+        ]
+
     # ------------------------------------------------------------------ protocol
     def reset(self):
         self._mem.clear()
@@ -197,8 +216,6 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
         w = self.cfg.weaver
         th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
         back, fwd = 5e-3, -3e-3
-        push = -(w.knot_height + w.pusher_z - 0.3e-3)
-        lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
             Phase(
@@ -215,20 +232,7 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
             Phase("spread", 0.10, {"spreader_open": 1.5e-3}),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_in}),
             Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
-            Phase("lower", 0.15, {"arm_z": lower}),
-            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
-            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
-            Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
-            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
-            Phase(
-                "tighten",
-                0.15,
-                {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0},
-            ),
-            Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
-            Phase("push_down", 0.30, {"arm_z": push}),
-            Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
-            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}),
+            *self.tighten_and_beat_up(),
         ]
 
 
@@ -245,8 +249,6 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
         th_gap = self.inward_rotation(w.finger_axis_x - 0.4e-3)
         th_out = self.inward_rotation(w.finger_axis_x - self.env.cfg.warp.pitch)  # right tail to the outer gap
         back, fwd = 5e-3, -3e-3
-        push = -(w.knot_height + w.pusher_z - 0.3e-3)
-        lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         return [
             Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1),
             Phase("right_to_gap", 0.12, {"finger_r_rot": th_gap}),
@@ -258,18 +260,5 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
             Phase("spread", 0.10, {"spreader_open": self.spread}),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
             Phase("tails_out", 0.20, {"finger_l_slide": fwd, "finger_r_slide": fwd}),
-            Phase("lower", 0.15, {"arm_z": lower}),
-            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}),
-            Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1),
-            Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
-            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
-            Phase(
-                "tighten",
-                0.15,
-                {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0},
-            ),
-            Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
-            Phase("push_down", 0.30, {"arm_z": push}),
-            Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05),
-            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}),
+            *self.tighten_and_beat_up(),
         ]
