@@ -73,6 +73,7 @@ def open_stream(target: str, name: str, blueprint=None) -> tuple[rr.RecordingStr
         except Exception as e:  # noqa: BLE001 - the gRPC server alone still works
             print(f"rerun: could not host the web viewer on port {WEB_PORT} ({e})", file=sys.stderr)
     else:
+        os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
         stream.save(target + ".tmp", default_blueprint=blueprint)
     return stream, url
 
