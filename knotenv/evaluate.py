@@ -36,6 +36,7 @@ import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
 from knotenv.config import flatten, load_yaml, make_config, parse_kv
+from knotenv.eval_table import print_table  # noqa: F401  (part of this module's API)
 from knotenv.stats import summarize
 from policies.loading import check_spec, load_policy
 
@@ -387,65 +388,6 @@ def evaluate(
         if live is not None:
             live.close()  # last: for "serve" this keeps serving until Ctrl-C
     return report
-
-
-# ---------------------------------------------------------------------- table
-def _fmt(v, kind: str = "") -> str:
-    if v is None:
-        return "—"
-    if kind == "pct":
-        return f"{100 * v:.0f} %"
-    if kind == "ci":
-        return f"[{100 * v[0]:.0f}, {100 * v[1]:.0f}] %"
-    if kind == "s":
-        return f"{v:.2f} s"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
-
-
-ROWS = [
-    ("episodes", "episodes", ""),
-    ("successes (verified knots)", "successes", ""),
-    ("success rate", "success_rate", "pct"),
-    ("95 % CI (Wilson)", "ci95", "ci"),
-    ("knot held pull test", "holds_rate", "pct"),
-    ("knot time mean (sim)", "knot_time_mean", "s"),
-    ("knot time p90 (sim)", "knot_time_p90", "s"),
-    ("wall time / knot", "wall_time_per_knot", "s"),
-    ("wall time / episode", "wall_time_per_episode", "s"),
-    ("mean return", "return_mean", ""),
-]
-
-
-def print_table(report: dict, console=None) -> None:
-    """One rich table: rows = figures, columns = policies; then class and failure-reason counts."""
-    from rich.console import Console
-    from rich.table import Table
-
-    console = console or Console()
-    pols = report["policies"]
-    title = (
-        f"{report['env']}  randomize={report['randomize']}  fidelity={report['fidelity']}  "
-        f"episodes={report['episodes']}  seeds {report['seed']}…{report['seed'] + report['episodes'] - 1}"
-    )
-    table = Table(title=title)
-    table.add_column("figure")
-    for name in pols:
-        table.add_column(name, justify="right")
-    for label, key, kind in ROWS:
-        table.add_row(label, *[_fmt(pols[p].get(key), kind) for p in pols])
-    classes = sorted({c for p in pols.values() for c in p["class_counts"]})
-    if classes:
-        table.add_section()
-        for c in classes:
-            table.add_row(f"class: {c}", *[str(pols[p]["class_counts"].get(c, 0)) for p in pols])
-    reasons = sorted({r for p in pols.values() for r in p["failure_reasons"]})
-    if reasons:
-        table.add_section()
-        for r in reasons:
-            table.add_row(f"failure: {r}", *[str(pols[p]["failure_reasons"].get(r, 0)) for p in pols])
-    console.print(table)
 
 
 # ---------------------------------------------------------------------- CLI
