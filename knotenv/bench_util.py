@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import platform
 import subprocess
 import sys
-import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+
+from knotenv.atomic import write_json_atomic as _write_json_atomic
 
 PACKAGES = ("mujoco", "numpy", "gymnasium", "torch", "stable-baselines3", "psutil")
 
@@ -106,17 +106,5 @@ def _clean(obj):
 
 
 def write_json_atomic(path: str | Path, data: dict) -> Path:
-    """Write ``data`` as JSON next to ``path`` and ``os.replace`` it into place."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(_clean(data), f, indent=2)
-            f.write("\n")
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return p
+    """Write ``data`` (non-finite floats as null) as JSON atomically (see :mod:`knotenv.atomic`)."""
+    return _write_json_atomic(path, _clean(data))

@@ -24,7 +24,6 @@ import os
 import platform
 import shlex
 import sys
-import tempfile
 import time
 import types
 from collections.abc import Callable
@@ -35,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
+from knotenv.atomic import write_json_atomic
 from knotenv.config import flatten, load_yaml, make_config, parse_kv
 from knotenv.eval_table import print_table  # noqa: F401  (part of this module's API)
 from knotenv.stats import summarize
@@ -263,17 +263,7 @@ def equivalent_command(
 
 
 def _write_json_atomic(path: str | Path, data: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2, default=float)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_json_atomic(path, data, default=float)
 
 
 def _default_recorder_cls():

@@ -18,7 +18,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # must precede the first mujoco impor
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
@@ -27,6 +26,7 @@ import numpy as np  # noqa: E402
 from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 import knotenv  # noqa: E402,F401  (registers the env ids)
+from knotenv.atomic import atomic_write
 from knotenv.evaluate import run_episode  # noqa: E402
 from policies.loading import load_policy  # noqa: E402
 
@@ -70,15 +70,7 @@ def compose(images: list[np.ndarray], labels: list[str]) -> Image.Image:
 
 
 def _save_png_atomic(img: Image.Image, out: Path) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        img.save(tmp, format="PNG")
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(out, lambda tmp: img.save(tmp, format="PNG"))
 
 
 def render_knot(

@@ -33,14 +33,14 @@ transparent pixels are refused.
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+
+from knotenv.atomic import atomic_write as _atomic_write
 
 # Natural dyes of thesis §5.2 (plus undyed wool and a green overdye).
 DYES = {
@@ -328,18 +328,7 @@ def to_image(p: Pattern) -> Image.Image:
 # ---------------------------------------------------------------------------- files
 def atomic_write(path: str | Path, write) -> Path:
     """Call ``write(tmp_path)`` then move the file into place (no half-written files)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a report or picture is for everyone
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return _atomic_write(path, write)
 
 
 def save_text(p: Pattern, path: str | Path) -> Path:

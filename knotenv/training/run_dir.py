@@ -16,9 +16,7 @@ place with ``os.replace``, so an interrupted run never leaves a half file.
 from __future__ import annotations
 
 import json
-import os
 import re
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -26,28 +24,20 @@ from typing import Any
 
 import yaml
 
+from knotenv.atomic import atomic_write as _atomic_write
+
 CHECKPOINTS = "checkpoints"
 PREFIX = "model"
 _CKPT = re.compile(rf"^{PREFIX}_(\d+)_steps\.zip$")
 
 
 def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = "") -> Path:
-    """Call ``write(tmp_path)`` and move the result to ``path`` atomically.
+    """Call ``write(tmp_path)`` and move the result to ``path`` atomically (see :mod:`knotenv.atomic`).
 
     ``suffix`` is appended to the temporary name for writers that insist on an
     extension (SB3's ``save`` adds ``.zip`` when it is missing).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return _atomic_write(path, write, suffix=suffix)
 
 
 def write_text(path: str | Path, text: str) -> Path:
