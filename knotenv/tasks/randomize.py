@@ -17,10 +17,11 @@ pile offset x, y, z         ±0.01 mm    ±0.12 mm
 pile yaw                    ±0.125°     ±1.5°
 ==========================  ==========  ==========
 
-The ranges are tuned so that the scripted symmetric knot succeeds about 80–90 %
-of the time at level 1 and 40–70 % at level 2 (measured figures in the README):
-the scripted knot is open-loop in its finger paths, and sub-millimetre changes in
-where the pile sits already decide whether the wraps catch and the knot seats.
+The levels were meant to give the scripted symmetric knot about 80–90 % success at
+level 1 and 40–70 % at level 2. Measured (standard fidelity, 100 episodes each, README):
+59 % and 20 %. Its failures are not graded by the size of the perturbation: even at
+level 1, 95 of 100 knots are tied but a third are not beaten down onto the fell, so
+shrinking the ranges further would not reach the band, only make them meaningless.
 That is the headroom a learned (residual) policy has to close.
 """
 
