@@ -95,8 +95,10 @@ class WeaverConfig:
     present_y: float = F(-2.0e-3, -0.01, -0.8e-3, "y of the presented pile (in front of the warps)")
     arm_kp: float = F(5000.0, 1.0, 1e5, "PPP arm position gain, N/m")
     arm_force: float = F(5.0, 0.1, 100.0, "PPP arm force limit, N (push-down force on the knot)")
-    arm_range: float = F(20e-3, 1e-3, 0.05, "PPP arm travel from its home, each axis, m")
-    pusher_z: float = F(9e-3, 0.0, 0.02, "height of the pusher blade's lower edge above the knot height")
+    arm_range: float = F(30e-3, 1e-3, 0.05, "PPP arm travel from its home, each axis, m (covers the push-down)")
+    pusher_z: float = F(
+        20e-3, 0.0, 0.03, "height of the comb's lower edge above the knot height (clear of the collar in the drop)"
+    )
     present_half_width: float = F(2.5e-3, 1e-3, 6e-3, "half width of the presented inverted-U pile (outer-gap centres)")
     present_bend: float = F(1e-3, 2e-4, 3e-3, "bend radius at the corners of the presented pile")
     finger_axis_x: float = F(7.2e-3, 1e-3, 0.02, "|x| of each finger's rotation axis from the pair centre")

@@ -87,6 +87,24 @@ class ScriptedKnotPolicy:
     def spread(self, opening: float) -> Phase:
         return Phase("spread", 0.10, {"spreader_open": opening})
 
+    TAILS_UNDER = 1.5e-3  # m: the finger tips pass this far below the collar when they bring the tails out
+
+    def tip_height(self, rotation: float) -> float:
+        """Height of a finger's gripper tip above the knot height at ``rotation`` (arm at home)."""
+        w = self.cfg.weaver
+        r = math.hypot(w.finger_tip_dx, w.finger_tip_dz)
+        return w.finger_axis_z + r * math.sin(math.atan2(w.finger_tip_dz, w.finger_tip_dx) - rotation)
+
+    def drop(self, rotation: float) -> Phase:
+        """Lower the arm, the ends still behind the warps, until the finger tips are below the collar.
+
+        The thesis's sequence (§5.1): the ends "get out between warps under the pile". The presented
+        pile's ends are held high (the legs rise from the collar), so without this the tails come out
+        *above* the collar and a pull up the warps (+z) unwinds them; out under it, the collar locks them.
+        The comb, ``pusher_z`` above the knot height, stays clear above the collar while the arm drops.
+        """
+        return Phase("drop", 0.25, {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)})
+
     def tails_out(self) -> Phase:
         return Phase("tails_out", 0.20, {"finger_l_slide": self.TAILS_FORWARD, "finger_r_slide": self.TAILS_FORWARD})
 
@@ -239,6 +257,7 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
             self.legs_back(rotate=("finger_l_rot", "finger_r_rot")),
             self.spread(1.5e-3),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_in}),
+            self.drop(th_in),
             self.tails_out(),
             *self.tighten_and_beat_up(),
         ]
@@ -262,6 +281,7 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
             self.legs_back(rotate=("finger_l_rot",)),
             self.spread(self.spread_open),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
+            self.drop(min(th_in, th_out)),  # the higher tip decides
             self.tails_out(),
             *self.tighten_and_beat_up(),
         ]
