@@ -36,6 +36,8 @@ class Phase:
     track_knot_y: bool = False  # keep the comb over where the tightened knot has dragged the warps (y)
     comb_to_knot_top: bool = False  # lower the comb only to just above the observed top of the knot
     reach_for_tails: bool = False  # send the pile-end gripper to where the tails actually are (y)
+    reach_for_ends: bool = False  # raise or lower the arm so the finger tips meet the presented ends (z)
+    tips_under_collar: float | None = None  # finger rotation: lower the tips TAILS_UNDER below the seen collar
 
 
 @dataclass
@@ -74,8 +76,14 @@ class ScriptedKnotPolicy:
     # ------------------------------------------------------------------ phases every plan shares
     LEGS_BACK, TAILS_FORWARD = 5e-3, -3e-3  # finger slide targets, m: behind the warps, out in front
 
+    def reach(self) -> Phase:
+        """Bring the finger tips to the height of the presented ends (the pile's length sets it)."""
+        return Phase("reach", 0.04, {}, reach_for_ends=True)
+
     def grasp(self) -> Phase:
-        return Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1)
+        return Phase(
+            "grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1, reach_for_ends=True
+        )
 
     def legs_back(self, rotate: tuple[str, ...], angle: float = 0.08) -> Phase:
         """Carry the presented legs behind the warp sheet (rotating the named fingers a little outward)."""
@@ -103,7 +111,9 @@ class ScriptedKnotPolicy:
         *above* the collar and a pull up the warps (+z) unwinds them; out under it, the collar locks them.
         The comb, ``pusher_z`` above the knot height, stays clear above the collar while the arm drops.
         """
-        return Phase("drop", 0.25, {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)})
+        return Phase(
+            "drop", 0.25, {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)}, tips_under_collar=rotation
+        )
 
     def tails_out(self) -> Phase:
         return Phase("tails_out", 0.20, {"finger_l_slide": self.TAILS_FORWARD, "finger_r_slide": self.TAILS_FORWARD})
@@ -172,6 +182,13 @@ class ScriptedKnotPolicy:
                 c = self.cfg
                 comb = top + 0.7e-3 - (c.fell.z_top + c.weaver.knot_height + c.weaver.pusher_z)
                 t["arm_z"] = float(np.clip(comb, targets["arm_z"], 0.0))
+        site_z = self.env.knot_site[2]
+        if phase.reach_for_ends:
+            ends = f["yarn_keypoints"][[0, -1]]
+            t["arm_z"] = float(np.mean(ends[:, 2]) - site_z - self.tip_height(0.0))
+        if phase.tips_under_collar is not None:
+            collar = f["yarn_keypoints"][len(f["yarn_keypoints"]) // 2]
+            t["arm_z"] = float(collar[2] - site_z - self.tip_height(phase.tips_under_collar) - self.TAILS_UNDER)
         if phase.track_knot_y:
             # the tightened knot drags the warps forward: keep the comb over where the knot is
             t["arm_y"] = float(np.clip(0.5 * (wl[:, 1].min() + wr[:, 1].min()), -1.5e-3, 1.5e-3))
@@ -248,11 +265,13 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
     """Ghiordes knot: each end wraps its own warp and both tails come out between them."""
 
     knot = "symmetric"
+    wrap_tip_x = 0.5e-3  # m: each finger tip ends the wrap this far from the pair centre, in the central gap
 
     def plan(self) -> list[Phase]:
         w = self.cfg.weaver
-        th_in = self.inward_rotation(w.finger_axis_x - 0.7e-3)
+        th_in = self.inward_rotation(w.finger_axis_x - self.wrap_tip_x)
         return [
+            self.reach(),
             self.grasp(),
             self.legs_back(rotate=("finger_l_rot", "finger_r_rot")),
             self.spread(1.5e-3),
@@ -276,6 +295,7 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
         th_gap = self.inward_rotation(w.finger_axis_x - 0.4e-3)
         th_out = self.inward_rotation(w.finger_axis_x - self.env.cfg.warp.pitch)  # right tail to the outer gap
         return [
+            self.reach(),
             self.grasp(),
             Phase("right_to_gap", 0.12, {"finger_r_rot": th_gap}),
             self.legs_back(rotate=("finger_l_rot",)),
