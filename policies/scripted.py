@@ -38,6 +38,13 @@ class Phase:
     reach_for_tails: bool = False  # send the pile-end gripper to where the tails actually are (y)
     reach_for_ends: bool = False  # raise or lower the arm so the finger tips meet the presented ends (z)
     tips_under_collar: float | None = None  # finger rotation: lower the tips TAILS_UNDER below the seen collar
+    back_to_grasp_z: bool = False  # the arm returns to the height where the fingers caught the ends
+    legs_to_gaps: tuple[str, ...] = ()  # these fingers carry their legs through the observed outer gaps' centres
+    # outcome check: if ``verify`` does not hold when the phase ends, go back to phase ``retry`` (at most
+    # ``retries`` times per episode), the way a machine re-does a step whose sensor check failed
+    verify: str | None = None
+    retry: str | None = None
+    retries: int = 2
 
 
 @dataclass
@@ -47,6 +54,8 @@ class _Memory:
     start: np.ndarray | None = None
     last_time: float = -1.0
     targets: dict = field(default_factory=dict)
+    grasp_z: float = 0.0  # arm_z when the fingers caught the ends
+    retries: dict = field(default_factory=dict)  # phase name -> retries used
 
 
 class ScriptedKnotPolicy:
@@ -81,16 +90,16 @@ class ScriptedKnotPolicy:
         return Phase("reach", 0.04, {}, reach_for_ends=True)
 
     def grasp(self) -> Phase:
-        return Phase(
-            "grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1, reach_for_ends=True
-        )
+        return Phase("grasp", 0.03, {"finger_grip": CLOSE}, wait_for="fingers_hold", timeout=0.1, reach_for_ends=True)
 
-    def legs_back(self, rotate: tuple[str, ...], angle: float = 0.08) -> Phase:
-        """Carry the presented legs behind the warp sheet (rotating the named fingers a little outward)."""
+    def legs_back(self, rotate: tuple[str, ...], angle: float = 0.0) -> Phase:
+        """Carry the presented legs behind the warp sheet; the named fingers steer their tips to the centre
+        of the outer gap they pass through (seen from the target warps: one local pitch out from the pair's
+        centre), so a shifted pile or warp does not put a leg on top of a warp."""
         targets = {"finger_l_slide": self.LEGS_BACK, "finger_r_slide": self.LEGS_BACK}
         targets.update(dict.fromkeys(rotate, angle))
         targets["spreader_reach"] = 0.0
-        return Phase("legs_back", 0.22, targets)
+        return Phase("legs_back", 0.22, targets, back_to_grasp_z=True, legs_to_gaps=rotate)
 
     def spread(self, opening: float) -> Phase:
         return Phase("spread", 0.10, {"spreader_open": opening})
@@ -112,8 +121,15 @@ class ScriptedKnotPolicy:
         The comb, ``pusher_z`` above the knot height, stays clear above the collar while the arm drops.
         """
         return Phase(
-            "drop", 0.25, {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)}, tips_under_collar=rotation
+            "drop",
+            0.25,
+            {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)},
+            tips_under_collar=rotation,
+            verify=self.wrapped_event,
+            retry="legs_back",
         )
+
+    wrapped_event = "both_wrapped"  # what the drop must leave: each end still round its warp
 
     def tails_out(self) -> Phase:
         return Phase("tails_out", 0.20, {"finger_l_slide": self.TAILS_FORWARD, "finger_r_slide": self.TAILS_FORWARD})
@@ -166,10 +182,22 @@ class ScriptedKnotPolicy:
             "pile_holds_any": bool(g[2] or g[3]),
             "fingers_free": bool(not g[0] and not g[1]),
             "all_free": bool(not g.any()),
+            "both_wrapped": bool(np.all(np.asarray(f["wraps"]) >= self.WRAPPED)),
         }
 
-    def _closed_loop(self, f: dict, targets: dict, phase: Phase) -> dict:
+    WRAPPED = 0.6  # turns: an end counts as wrapped round its warp (a full wrap before tails_out is ~0.8-0.9)
+
+    def _closed_loop(self, f: dict, targets: dict, phase: Phase, m: _Memory) -> dict:
         t = dict(targets)
+        if phase.back_to_grasp_z:
+            t["arm_z"] = m.grasp_z
+        if phase.legs_to_gaps:
+            pitch = abs(
+                float(np.interp(self.env.knot_site[2], f["warp_right"][:, 2], f["warp_right"][:, 0]))
+                - float(np.interp(self.env.knot_site[2], f["warp_left"][:, 2], f["warp_left"][:, 0]))
+            )
+            for name in phase.legs_to_gaps:
+                t[name] = self.inward_rotation(self.cfg.weaver.finger_axis_x - pitch)
         z = self.env.knot_site[2]
         wl = f["warp_left"]
         wr = f["warp_right"]
@@ -228,18 +256,25 @@ class ScriptedKnotPolicy:
             el = now - m.t_start
             ready = ph.wait_for is None or ev.get(ph.wait_for, False)
             if el >= ph.duration - 1e-4 and (ready or el >= ph.duration + ph.timeout - 1e-4):
+                if ph.name == "grasp":
+                    m.grasp_z = m.targets["arm_z"]
                 m.start = dict(m.targets)
+                m.t_start = now
+                used = m.retries.get(ph.name, 0)
+                if ph.verify and not ev.get(ph.verify, False) and used < ph.retries:
+                    m.retries[ph.name] = used + 1
+                    m.phase = [p.name for p in self.phases].index(ph.retry)
+                    continue
                 m.start.update(self._resolve(ph.targets, m.start))
                 m.targets = m.start
                 m.phase += 1
-                m.t_start = now
                 continue
             break
         if m.phase < len(self.phases):
             ph = self.phases[m.phase]
             goal = dict(m.start)
             goal.update(self._resolve(ph.targets, m.start))
-            goal = self._closed_loop(f, goal, ph)
+            goal = self._closed_loop(f, goal, ph, m)
             s = 1.0 if ph.duration <= 0 else min(1.0, (now - m.t_start) / ph.duration)
             cur = {k: m.start[k] + s * (goal[k] - m.start[k]) for k in goal}
             m.targets = cur
