@@ -283,5 +283,19 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_out}),
             self.drop(min(th_in, th_out)),  # the higher tip decides
             self.tails_out(),
-            *self.tighten_and_beat_up(),
+            *self._jaw_reachable(self.tighten_and_beat_up()),
         ]
+
+    TAIL_IN = 0.5e-3  # m: the right tip moves this far inward before the pile-end gripper grasps
+
+    def _jaw_reachable(self, phases: list[Phase]) -> list[Phase]:
+        """The right tail comes out of the outer gap, 2.5 mm right of the pair centre, so the pile-end jaws
+        (which catch within ``pile_jaw_half_width`` = 2.6 mm in x of their centre) catch it only at the edge
+        (level 0: 2.56 mm off) and miss it at level 1 (2.67 mm), the pile handler then never lets go of the
+        collar and the pull never starts. While the gripper reaches, the right finger swings its tip inward
+        (still right of the right warp, so the tail still leaves the outer gap)."""
+        th = self.inward_rotation(self.cfg.weaver.finger_axis_x - self.cfg.warp.pitch + self.TAIL_IN)
+        for ph in phases:
+            if ph.name == "pile_reach":
+                ph.targets = {**ph.targets, "finger_r_rot": th}
+        return phases

@@ -45,3 +45,37 @@ def ghiordes(
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
     t = np.linspace(0.0, s[-1], n + 1)
     return np.stack([np.interp(t, s, curve[:, i]) for i in range(3)], 1)
+
+
+def persian(
+    length: float,
+    n: int,
+    pitch: float,
+    r_wrap: float = 1.1e-3,
+    z0: float = 0.6e-3,
+    z_collar: float = 1.6e-3,
+    z_right: float = 1.6e-3,
+    z1: float = 0.6e-3,
+) -> np.ndarray:
+    """(n+1, 3) equal-arc points from end 0 to end 1 of an asymmetric (Persian) knot, warps as in :func:`ghiordes`.
+
+    End 0 leaves the central gap at ``z0`` (under the collar), passes behind the left warp, round its outer
+    side to the front (the wrap rising to ``z_collar``); the collar crosses the front of the left warp and goes
+    back through the central gap to the right warp's centre side (``z_right``), behind it, and end 1 leaves
+    the outer gap at ``z1``. Both tails run straight out to the front (-y).
+    """
+    xl, xr = -pitch / 2, pitch / 2
+    a = np.linspace(0.0, 1.0, 40)
+    th = a * 1.5 * np.pi
+    wrap_l = np.stack([xl + r_wrap * np.cos(th), r_wrap * np.sin(th), z0 + (z_collar - z0) * a], 1)
+    th = np.pi * (1.0 - a)  # centre side (180°) -> back (90°) -> outer side (0)
+    wrap_r = np.stack([xr + r_wrap * np.cos(th), r_wrap * np.sin(th), z_right + (z1 - z_right) * a], 1)
+    core = np.vstack([wrap_l, wrap_r])
+    tail = (length - np.sum(np.linalg.norm(np.diff(core, axis=0), axis=1))) / 2
+    u = np.array([0.0, -1.0, 0.0])
+    curve = np.vstack(
+        [np.linspace(core[0] + tail * u, core[0], 100), core, np.linspace(core[-1], core[-1] + tail * u, 100)]
+    )
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
+    t = np.linspace(0.0, s[-1], n + 1)
+    return np.stack([np.interp(t, s, curve[:, i]) for i in range(3)], 1)

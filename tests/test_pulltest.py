@@ -10,7 +10,7 @@ from knotenv.knots.pulltest import pull_test, weaver_clearance
 from knotenv.knots.state import knot_gap, observe_knot
 from knotenv.sim.posing import pose_yarn
 from knotenv.sim.simulator import Simulator
-from tests.knot_poses import ghiordes
+from tests.knot_poses import ghiordes, persian
 
 
 def _released(points=None):
@@ -117,3 +117,40 @@ def test_fast_fidelity_keeps_yarn_self_contact():
     s = Simulator(make_config(fidelity="fast"))
     g = s.yarn_geoms
     assert s.model.geom_contype[g[0]] & s.model.geom_conaffinity[g[-1]]
+
+
+def _settled_persian(**pose):
+    """A posed Persian knot (wraps 1.0 mm about the warp axes: touching), settled like :func:`_settled_knot`."""
+    c = make_config(fidelity="fast")
+    pose = {"r_wrap": 1.0e-3, **pose}
+    s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose))
+    ends = [s.model.site_bodyid[s.model.site(f"yarn/end{k}").id] for k in (0, 1)]
+    for b in ends:
+        s.data.xfrc_applied[b, :3] = [0.0, -0.05, 0.0]
+    s.step(int(0.3 / s.timestep))
+    for b in ends:
+        s.data.xfrc_applied[b, :3] = 0.0
+    return s
+
+
+def test_a_posed_persian_knot_is_asymmetric_and_holds_the_pile_side_pull():
+    """The posed Persian knot classifies, and the -y pull alone does not strip it."""
+    c = make_config(fidelity="fast")
+    s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch))
+    st, _, _ = _state(s)
+    assert st.knot_class == "asymmetric" and not st.tails_between
+    res = _pull(_settled_persian())
+    assert res.class_before == "asymmetric"
+    assert res.holds or "+z" in res.reason, res.reason
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #11 open: no posed Persian knot tried holds the +z pull (tail 0 under the collar, the right "
+    "end's U at heights 0.5-3.5 mm, wrap 1.0-1.2 mm, mu up to 2.0, pull 0.02-0.2 N): the right end's half turn "
+    "has no yarn over it, so +z lifts it up the right warp as a helix and the collar pivots off the left tail",
+)
+def test_a_posed_persian_knot_holds_both_pulls():
+    res = _pull(_settled_persian())
+    assert res.class_before == "asymmetric"
+    assert res.holds, res.reason

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import knotenv  # noqa: F401
-from policies.scripted import Phase, SymmetricKnotPolicy
+from policies.scripted import AsymmetricKnotPolicy, Phase, SymmetricKnotPolicy
 
 
 def run(env, policy, seed):
@@ -82,3 +82,36 @@ def test_scripted_symmetric_knot_at_level_1_mostly_succeeds():
     pol = SymmetricKnotPolicy(env)
     wins = sum(run(env, pol, 100 + s)["is_success"] for s in range(10))
     assert wins >= 6
+
+
+def test_scripted_asymmetric_knot_at_level_0_fast_reaches_the_pull_as_a_persian_knot():
+    """What holds today (issue #11): the Persian plan ties an asymmetric knot that reaches the pull test and
+    survives the -y pull; the +z pull strips it (see the xfail below and tests/test_pulltest.py)."""
+    env = gym.make("knotenv/AsymmetricKnot-v0", fidelity="fast")
+    info = run(env, AsymmetricKnotPolicy(env), 0)
+    pull = env.unwrapped._pull
+    assert pull is not None and pull.class_before == "asymmetric", info
+    assert pull.holds or "+z" in pull.reason, pull.reason
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #11 open: the +z pull strips the Persian knot (L0 seed 10000; L1 0/10 seeds 10000-10009, 8 of "
+    "them in the +z pull): the right end's half turn behind the right warp has no yarn over it",
+)
+def test_scripted_asymmetric_knot_at_level_0_standard_succeeds():
+    env = gym.make("knotenv/AsymmetricKnot-v0")
+    info = run(env, AsymmetricKnotPolicy(env), 10000)
+    assert info["is_success"], info
+
+
+@pytest.mark.slow
+def test_the_pile_end_gripper_catches_both_persian_tails_at_level_1():
+    """The right tail leaves the outer gap 2.5 mm off centre, at the edge of the pile-end jaws; before the right
+    tip swung inward for the grasp, these seeds caught one tail, the handler kept the collar and no pull ran."""
+    env = gym.make("knotenv/AsymmetricKnot-v0", randomize=1)
+    pol = AsymmetricKnotPolicy(env)
+    for seed in (10001, 10002):
+        info = run(env, pol, seed)
+        assert env.unwrapped._pull is not None, (seed, info["failure_reason"])
