@@ -6,7 +6,7 @@ import pytest
 
 from knotenv.config import make_config
 from knotenv.envs import randomize as rnd
-from knotenv.knots.pulltest import pull_test, weaver_clearance
+from knotenv.knots.pulltest import CLEARANCE, pull_test, weaver_clearance
 from knotenv.knots.state import knot_gap, observe_knot
 from knotenv.sim.posing import pose_yarn
 from knotenv.sim.simulator import Simulator
@@ -96,10 +96,9 @@ def test_a_knot_with_a_tail_over_its_collar_is_stripped_by_the_z_pull():
     assert not res.holds and "+z" in res.reason, res.reason
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: the pusher bar holds the presented legs 0.69 mm deep")
 def test_nothing_penetrates_at_reset():
-    """No contact deeper than 0.05 mm at reset, at levels 0 and 1 (level 2 is not yet: see docs)."""
-    for level, seeds in ((0, [0]), (1, range(10))):
+    """No contact deeper than 0.05 mm at reset, at levels 0, 1 and 2 (the comb sits above the presented legs)."""
+    for level, seeds in ((0, [0]), (1, range(10)), (2, range(10))):
         for seed in seeds:
             cfg, pose = rnd.sample(make_config(), level, np.random.default_rng(seed))
             s = Simulator(cfg, pose)
@@ -108,8 +107,18 @@ def test_nothing_penetrates_at_reset():
             assert worst > -5e-5, (level, seed, worst)
 
 
-def test_weaver_clearance_sees_the_comb_on_the_presented_pile():
-    assert weaver_clearance(Simulator(make_config())) < -5e-4
+def test_a_comb_set_too_low_penetrates_the_presented_legs_at_reset():
+    """The reset check can fail: with the comb's edge only 9 mm above the knot height it sits in the legs."""
+    s = Simulator(make_config({"weaver": {"pusher_z": 9e-3}}))
+    d = s.data
+    assert min(c.dist for c in d.contact[: d.ncon]) < -5e-5
+
+
+def test_weaver_clearance_sees_a_tool_on_the_yarn():
+    """At reset the finger tips hold the presented ends (clearance below the pull test's limit); a comb set
+    low into the presented legs reads as a negative clearance (penetration)."""
+    assert weaver_clearance(Simulator(make_config())) < CLEARANCE
+    assert weaver_clearance(Simulator(make_config({"weaver": {"pusher_z": 9e-3}}))) < -5e-4
 
 
 def test_fast_fidelity_keeps_yarn_self_contact():

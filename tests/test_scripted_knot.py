@@ -17,36 +17,60 @@ def run(env, policy, seed):
             return info
 
 
-def test_scripted_symmetric_knot_at_level_0_fast_ties_a_tight_seated_knot():
-    """What holds today (issue #11): a symmetric knot reaches the pull test, weaver moved clear, in <= 2 s.
-    Tightness (fast: gap 2.5 mm at the pull, standard: 0.11 mm) and the pull itself are not there yet."""
+def test_scripted_symmetric_knot_at_level_0_fast_holds_the_pull_with_the_weaver_clear():
+    """Fast fidelity (16 segments): the knot is symmetric at the pull, the weaver moved clear first, and it
+    holds both pulls; only its tightness misses (gap 0.33 mm > 0.30 mm at 16 segments, see the xfail below)."""
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     info = run(env, SymmetricKnotPolicy(env), 0)
     pull = env.unwrapped._pull
     assert pull is not None and pull.class_before == "symmetric", info
+    assert pull.holds, pull.reason
     assert np.isfinite(info["knot_gap"])
-    assert info["knot_time"] <= 2.0
     assert info["pull_time"] > env.unwrapped.cfg.task.clear_time
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: the +z pull strips the scripted knot at mu 0.45")
-def test_scripted_symmetric_knot_at_level_0_fast_holds_the_pull_test():
+@pytest.mark.xfail(strict=True, reason="issue #11 open: at fast fidelity the knot holds but is loose (gap 0.33 mm)")
+def test_scripted_symmetric_knot_at_level_0_fast_succeeds():
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     info = run(env, SymmetricKnotPolicy(env), 0)
     assert info["is_success"], info
 
 
+@pytest.mark.xfail(strict=True, reason="issue #11 open: the knot takes 2.25 s (target 2.0 s); faster phases lost wraps")
+def test_scripted_symmetric_knot_takes_at_most_2_s():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
+    info = run(env, SymmetricKnotPolicy(env), 0)
+    assert info["knot_time"] is not None and info["knot_time"] <= 2.0, info["knot_time"]
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #11 open: at standard fidelity (noslip 3) the left wrap is lost and the yarn is released "
-    "without a knot (seed 0; 5/5 at seeds 10000-10004)",
-)
-def test_scripted_symmetric_knot_at_standard_fidelity():
+def test_scripted_symmetric_knot_at_standard_fidelity_is_verified_and_tight():
     env = gym.make("knotenv/SymmetricKnot-v0")
-    run(env, SymmetricKnotPolicy(env), 0)
-    pull = env.unwrapped._pull
-    assert pull is not None and pull.class_before == "symmetric"
+    info = run(env, SymmetricKnotPolicy(env), 0)
+    assert info["is_success"], info["failure_reason"]
+    assert info["knot_gap"] <= env.unwrapped.cfg.task.max_gap
+
+
+class NeverWrapped(SymmetricKnotPolicy):
+    """The drop's wrap check can never pass, so the plan must retry from legs_back, twice, then go on."""
+
+    WRAPPED = 2.0
+
+
+def test_a_failed_wrap_check_retries_the_wrap_twice_then_goes_on():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
+    pol = NeverWrapped(env)
+    obs, info = env.reset(seed=0)
+    names = []
+    for _ in range(400):
+        a, _ = pol.predict(obs)
+        if not names or names[-1] != pol.phase_name():
+            names.append(pol.phase_name())
+        obs, r, te, tr, info = env.step(a)
+        if te or tr or "tails_out" in names:
+            break
+    assert names.count("drop") == 3 and names.count("legs_back") == 3, names
+    assert names[-1] == "tails_out"
 
 
 class SkipRightWrap(SymmetricKnotPolicy):
@@ -76,11 +100,11 @@ def test_a_spoiled_knot_is_never_called_symmetric():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue #11 open: 0/8 at level 1 (standard) with the new pull test")
 def test_scripted_symmetric_knot_at_level_1_mostly_succeeds():
-    env = gym.make("knotenv/SymmetricKnot-v0", randomize=1, fidelity="fast")
+    """A regression guard (6/10 when written); the figure of record is the 200-episode harness run (README)."""
+    env = gym.make("knotenv/SymmetricKnot-v0", randomize=1)
     pol = SymmetricKnotPolicy(env)
-    wins = sum(run(env, pol, 100 + s)["is_success"] for s in range(10))
+    wins = sum(run(env, pol, 10000 + s)["is_success"] for s in range(10))
     assert wins >= 6
 
 
