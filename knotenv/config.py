@@ -216,10 +216,10 @@ class ActionConfig:
 
     mode: str = F("absolute", choices=ACTION_MODES, doc="absolute targets or rate-limited target steps")
     slew_limit: bool = F(False, doc="absolute mode: targets move to the commanded ones at most at the speeds below")
-    arm_speed: float = F(0.05, 1e-4, 2.0, "PPP arm stages arm_x/y/z, m/s (scripted plan: 0.053)")
+    arm_speed: float = F(0.1, 1e-4, 2.0, "PPP arm stages arm_x/y/z, m/s (scripted plan: up to 0.075 at level 2)")
     spreader_speed: float = F(0.1, 1e-4, 2.0, "spreader_reach and spreader_open, m/s (scripted: 0.1)")
     finger_speed: float = F(0.05, 1e-4, 2.0, "finger slides, m/s (scripted: 0.04)")
-    finger_rot_speed: float = F(5.0, 0.01, 100.0, "finger rotations, rad/s (scripted: 4.1; 5 rad/s = 48 rpm)")
+    finger_rot_speed: float = F(8.0, 0.01, 100.0, "finger rotations, rad/s (scripted: up to 6.2 at level 2; 8 rad/s = 76 rpm)")
     pile_speed: float = F(0.12, 1e-4, 2.0, "pile_reach, m/s (scripted: 0.118)")
     grip_speed: float = F(0.02, 1e-4, 1.0, "finger_grip and pile_grip jaws, m/s (scripted: 0.02)")
 

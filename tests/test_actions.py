@@ -68,7 +68,7 @@ def test_delta_speed_field_has_its_effect():
         env.step(np.ones(12, np.float32))
     d_slow = ctrl(slow)[0] - knot_task(slow).sim.ctrl_default[0]
     d_fast = ctrl(fast)[0] - knot_task(fast).sim.ctrl_default[0]
-    assert np.isclose(d_slow, 0.01 * knot_task(slow).dt) and np.isclose(d_fast, 0.05 * knot_task(fast).dt)
+    assert np.isclose(d_slow, 0.01 * knot_task(slow).dt) and np.isclose(d_fast, 0.1 * knot_task(fast).dt)
 
 
 def test_slew_limit_bounds_absolute_target_steps():
@@ -104,10 +104,7 @@ def test_config_field_and_kwarg_select_the_mode_and_loom_passes_it_through():
 
 
 def test_scripted_plan_replays_in_delta_mode():
-    """The drive speeds are the scripted plan's: converted to target steps it does what the absolute plan does.
-
-    (While issue #11 is open the plan's knot reaches the pull test and is stripped by the +z pull; the delta
-    replay must reach the same point the same way.)"""
+    """The drive speeds are the scripted plan's: converted to target steps it does what the absolute plan does."""
     absolute = make("absolute")
     ref = run_episode(absolute, load_policy("scripted-symmetric", absolute), seed=0)
     env = make("delta")
