@@ -450,9 +450,10 @@ def test_load_sac_falls_back_and_bad_meta_is_rejected(tmp_path, sb3_env):
 # ---------------------------------------------------------------------- end to end
 def test_scripted_symmetric_end_to_end():
     f = ev.evaluate_policy("scripted-symmetric", ENV, episodes=1, seed=0, randomize=0, fidelity="fast", progress=False)
-    # issue #11 open: the knot reaches the pull test but the +z pull strips it, so the harness must say so
+    # at fast fidelity the knot holds both pulls but is too loose (issue #11): the harness must say exactly that
     assert f["success_rate"] == 0.0 and f["successes"] == 0
-    assert f["holds_rate"] == 0.0
-    assert list(f["failure_reasons"]) == ["pull test: class changed to 'none' in the +z pull"]
+    assert f["holds_rate"] == 1.0
+    [reason] = f["failure_reasons"]
+    assert reason.startswith("knot too loose: gap"), reason
     ep = f["per_episode"][0]
     assert 0.0 < f["knot_time_mean"] < ep["sim_time"]

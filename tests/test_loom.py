@@ -156,8 +156,8 @@ def _two_colour_pattern() -> Pattern:
 
 @pytest.fixture(scope="module")
 def woven():
-    """One 1×2 patch tied by the scripted knot, every step recorded."""
-    env = gym.make("knotenv/LoomCycle-v0", pattern=_two_colour_pattern(), fidelity="fast")
+    """One 1×2 patch tied by the scripted knot, every step recorded (standard fidelity: the fast knot is loose)."""
+    env = gym.make("knotenv/LoomCycle-v0", pattern=_two_colour_pattern())
     policy = SymmetricKnotPolicy(env)
     obs, info = env.reset(seed=3)
     steps = [(obs, None, info)]
@@ -171,7 +171,6 @@ def woven():
     env.close()
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: no scripted knot survives the new pull test yet")
 def test_patch_has_the_right_colours_and_verified_knots(woven):
     env, steps, term, trunc = woven
     assert term and not trunc
@@ -188,7 +187,6 @@ def test_patch_has_the_right_colours_and_verified_knots(woven):
     assert sum(s["time_shares"].values()) == pytest.approx(1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: no scripted knot survives the new pull test yet")
 def test_reward_terms_sum_to_the_reward(woven):
     _, steps, _, _ = woven
     knots_done = 0
@@ -200,7 +198,6 @@ def test_reward_terms_sum_to_the_reward(woven):
     assert knots_done == 2
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: no scripted knot survives the new pull test yet")
 def test_observation_carries_the_loom_context(woven):
     env, steps, _, _ = woven
     loom = env.unwrapped

@@ -53,10 +53,9 @@ def test_compose_puts_panels_side_by_side_with_labels():
     assert img[:20, :60].max() > 0  # a label was drawn onto the black first panel
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: no scripted knot survives the new pull test yet")
 def test_render_finished_knot(tmp_path, egl):
     out = tmp_path / "knot.png"
-    cmd = [sys.executable, "-m", "knotenv.render", "--fidelity", "fast", "--seed", "0", "--out", str(out)]
+    cmd = [sys.executable, "-m", "knotenv.render", "--seed", "0", "--out", str(out)]  # standard: a verified knot
     r = subprocess.run(cmd, env=_egl_env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.is_file()

@@ -123,7 +123,6 @@ def recorded(tmp_path_factory):
 
 
 # ---------------------------------------------------------------------- the recorded episode
-@pytest.mark.xfail(strict=True, reason="issue #11 open: no scripted knot survives the new pull test yet")
 def test_episode_is_a_real_knot(recorded):
     info = recorded["rec"]["info"]
     assert info["knot_class"] == "symmetric" and min(info["wraps"]) > 0.5  # so the wraps checks compare something
