@@ -39,6 +39,7 @@ class Phase:
     reach_for_ends: bool = False  # raise or lower the arm so the finger tips meet the presented ends (z)
     tips_under_collar: float | None = None  # finger rotation: lower the tips TAILS_UNDER below the seen collar
     back_to_grasp_z: bool = False  # the arm returns to the height where the fingers caught the ends
+    spread_to_legs: bool = False  # open the spreader only as far as keeps each outer gap one yarn diameter wide
     legs_to_gaps: tuple[str, ...] = ()  # these fingers carry their legs through the observed outer gaps' centres
     # outcome check: if ``verify`` does not hold when the phase ends, go back to phase ``retry`` (at most
     # ``retries`` times per episode), the way a machine re-does a step whose sensor check failed
@@ -101,8 +102,11 @@ class ScriptedKnotPolicy:
         targets["spreader_reach"] = 0.0
         return Phase("legs_back", 0.22, targets, back_to_grasp_z=True, legs_to_gaps=rotate)
 
-    def spread(self, opening: float) -> Phase:
-        return Phase("spread", 0.10, {"spreader_open": opening})
+    def spread(self, opening: float, keep_outer_gaps: bool = False) -> Phase:
+        """Open the central gap by ``opening``; with ``keep_outer_gaps`` at most as far as leaves each outer gap
+        (where a leg lies) one yarn diameter wide, seen from the local pitch: wider, the target warps squeeze
+        the legs against the neighbours and a leg pops round the front of its warp into the central gap."""
+        return Phase("spread", 0.10, {"spreader_open": opening}, spread_to_legs=keep_outer_gaps)
 
     TAILS_UNDER = 1.5e-3  # m: the finger tips pass this far below the collar when they bring the tails out
 
@@ -189,21 +193,21 @@ class ScriptedKnotPolicy:
 
     def _closed_loop(self, f: dict, targets: dict, phase: Phase, m: _Memory) -> dict:
         t = dict(targets)
-        if phase.back_to_grasp_z:
-            t["arm_z"] = m.grasp_z
-        if phase.legs_to_gaps:
-            pitch = abs(
-                float(np.interp(self.env.knot_site[2], f["warp_right"][:, 2], f["warp_right"][:, 0]))
-                - float(np.interp(self.env.knot_site[2], f["warp_left"][:, 2], f["warp_left"][:, 0]))
-            )
-            for name in phase.legs_to_gaps:
-                t[name] = self.inward_rotation(self.cfg.weaver.finger_axis_x - pitch)
         z = self.env.knot_site[2]
         wl = f["warp_left"]
         wr = f["warp_right"]
         xl = np.interp(z, wl[:, 2], wl[:, 0])
         xr = np.interp(z, wr[:, 2], wr[:, 0])
         t["arm_x"] = 0.5 * (xl + xr)  # centre the weaver on the actual pair
+        pitch = float(abs(xr - xl))  # the local pitch, seen from the target pair
+        if phase.back_to_grasp_z:
+            t["arm_z"] = m.grasp_z
+        if phase.legs_to_gaps:
+            for name in phase.legs_to_gaps:
+                t[name] = self.inward_rotation(self.cfg.weaver.finger_axis_x - pitch)
+        if phase.spread_to_legs:
+            room = 2.0 * (pitch - 2.0 * self.cfg.warp.radius - 2.0 * self.cfg.yarn.radius)
+            t["spreader_open"] = float(np.clip(room, 0.3e-3, targets["spreader_open"]))
         if phase.comb_to_knot_top:
             top = self._knot_top(f)
             if top is not None:
@@ -309,7 +313,7 @@ class SymmetricKnotPolicy(ScriptedKnotPolicy):
             self.reach(),
             self.grasp(),
             self.legs_back(rotate=("finger_l_rot", "finger_r_rot")),
-            self.spread(1.5e-3),
+            self.spread(1.5e-3, keep_outer_gaps=True),
             Phase("wrap", 0.20, {"finger_l_rot": th_in, "finger_r_rot": th_in}),
             self.drop(th_in),
             self.tails_out(),
