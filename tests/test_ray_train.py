@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -103,9 +104,12 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
     spec = str(runs["ray"] / "model.zip")
     kw = {"randomize": 2, "fidelity": "fast", "config": {"task.time_limit": 0.5}}
     serial = evaluate_policy(spec, "knotenv/SymmetricKnot-v0", 2, 5, progress=False, **kw)["per_episode"]
+    tmp = Path(tempfile.gettempdir())
+    before = set(tmp.glob("knotenv-policies-*"))
     dist, _ = run_policies([spec], "knotenv/SymmetricKnot-v0", 2, 5, workers=2, progress=False, **kw)
     strip = lambda recs: [{k: v for k, v in r.items() if k != "wall_time"} for r in recs]
     assert strip(dist[spec]["per_episode"]) == strip(serial)
+    assert set(tmp.glob("knotenv-policies-*")) == before  # the workers removed the shipped models
 
 
 @pytest.mark.parametrize(

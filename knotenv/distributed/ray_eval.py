@@ -48,7 +48,8 @@ class EpisodeWorker:
         from knotenv.eval.harness import _make_env
         from policies.loading import load_policy
 
-        self._tmp = tempfile.TemporaryDirectory(prefix="knotenv-policies-")
+        # only a shipped model needs a folder; ``cleanup`` removes it (a killed actor never runs finalizers)
+        self._tmp = tempfile.TemporaryDirectory(prefix="knotenv-policies-") if any(packs) else None
         self.envs, self.pols = [], []
         for k, (spec, pack) in enumerate(zip(specs, packs, strict=True)):
             env = _make_env(env_id, randomize, fidelity, config)
@@ -67,6 +68,12 @@ class EpisodeWorker:
     def ready(self) -> int:
         self._cpu0 = time.process_time()
         return os.getpid()
+
+    def cleanup(self) -> None:
+        """Remove the folder of shipped models (called by the driver before it kills the actor)."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
 
     def cpu_s(self) -> float:
         """CPU seconds this worker spent since it was ready (episodes and Ray calls; for benchmarks)."""
@@ -117,6 +124,10 @@ class _Pool:
         self.idle.append(fresh)
 
     def close(self, actors) -> None:
+        try:  # a dead actor cannot clean up; what it left is in the OS temp folder
+            self.ray.get([a.cleanup.remote() for a in actors], timeout=30)
+        except (self.ray.exceptions.RayError, TimeoutError):
+            pass
         for a in actors:
             self.ray.kill(a)
 
