@@ -50,6 +50,12 @@ class WarpConfig:
     z_top: float = F(0.05, 0.01, 0.3, "upper end of the simulated warp window")
     target_segments: int = F(6, 2, 40, "capsule links per target warp")
     neighbour_segments: int = F(2, 1, 40, "capsule links per neighbour warp")
+    neighbour_model: str = F(
+        "chain",
+        choices=("chain", "static"),
+        doc="speed lever: 'static' makes each neighbour warp one rigid capsule fixed to the loom (no DoF, no pin; "
+        "its tension reads as warp.tension); 'chain' tensioned links like the targets (docs/speed-levers.md)",
+    )
     linear_density: float = F(1e-3, 1e-5, 1e-1, "mass per length, kg/m (before mass_scale)")
     mass_scale: float = F(100.0, 1.0, 1e4, "crutch: warp link mass multiplier for stability")
     joint_damping: float = F(2e-4, 0.0, 1.0, "crutch: damping on warp link joints, N·m·s/rad")
@@ -74,6 +80,12 @@ class YarnConfig:
     friction: float = F(0.45, 0.05, 2.0, "yarn–yarn sliding friction (wool on wool, docs/model.md)")
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
+    joint_type: str = F(
+        "ball",
+        choices=("ball", "hinge_pair"),
+        doc="speed lever: 'hinge_pair' joins segments by two bending hinges (no twist DoF, 1 DoF fewer per "
+        "joint) instead of a ball joint (docs/speed-levers.md)",
+    )
 
 
 @dataclass
@@ -171,6 +183,10 @@ class SimConfig:
         (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
+    island: bool = F(
+        True,
+        doc="speed lever: solve constraint islands separately; False sets mjDSBL_ISLAND (docs/speed-levers.md)",
+    )
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
 
 

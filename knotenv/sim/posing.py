@@ -39,9 +39,27 @@ def pose_yarn(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, pr
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     ex = np.array([1.0, 0, 0])
 
-    def jadr(i):
-        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yj{i}")
-        return model.jnt_qposadr[j]
+    hinges = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yj{m + 1}_y") >= 0
+
+    def set_joint(i: int, r_parent: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Turn segment i to world direction d; returns its orientation."""
+        if not hinges:
+            r_i = _min_rot(r_parent @ ex, d) @ r_parent
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yj{i}")
+            data.qpos[model.jnt_qposadr[j] : model.jnt_qposadr[j] + 4] = _quat(r_parent.T @ r_i)
+            return r_i
+        # Hinge about y, then about the turned z (MuJoCo applies a body's joints in order):
+        # R_y(a) R_z(b) e_x = (cos b cos a, sin b, -cos b sin a) in the parent frame.
+        loc = r_parent.T @ d
+        b = float(np.arcsin(np.clip(loc[1], -1.0, 1.0)))
+        a = float(np.arctan2(-loc[2], loc[0]))
+        for ax, ang in (("y", a), ("z", b)):
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yj{i}_{ax}")
+            data.qpos[model.jnt_qposadr[j]] = ang
+        ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+        ry = np.array([[ca, 0, sa], [0, 1, 0], [-sa, 0, ca]])
+        rz = np.array([[cb, -sb, 0], [sb, cb, 0], [0, 0, 1]])
+        return r_parent @ ry @ rz
 
     free = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}yarn_free")]
     r_root = _min_rot(ex, u[m])
@@ -49,15 +67,11 @@ def pose_yarn(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, pr
     data.qpos[free + 3 : free + 7] = _quat(r_root)
     r_parent = r_root
     for i in range(m + 1, n):
-        r_i = _min_rot(r_parent @ ex, u[i]) @ r_parent
-        data.qpos[jadr(i) : jadr(i) + 4] = _quat(r_parent.T @ r_i)
-        r_parent = r_i
+        r_parent = set_joint(i, r_parent, u[i])
     flip = np.diag([-1.0, -1.0, 1.0])  # the first backward body's fixed 180° yaw
     r_parent = r_root @ flip
     for i in range(m - 1, -1, -1):
-        r_i = _min_rot(r_parent @ ex, -u[i]) @ r_parent
-        data.qpos[jadr(i) : jadr(i) + 4] = _quat(r_parent.T @ r_i)
-        r_parent = r_i
+        r_parent = set_joint(i, r_parent, -u[i])
 
 
 def inverted_u(length: float, n: int, half_width: float, bend_radius: float, center, yaw: float = 0.0) -> np.ndarray:

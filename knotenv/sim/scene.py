@@ -51,6 +51,8 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     o.ls_iterations = sc.ls_iterations
     o.tolerance = sc.tolerance
     o.noslip_iterations = sc.noslip_iterations
+    if not sc.island:
+        o.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     s.visual.global_.offwidth = 960
     s.visual.global_.offheight = 720
     s.stat.center = [0, 0, cfg.fell.z_top + cfg.weaver.knot_height]

@@ -60,12 +60,13 @@ class Simulator:
         self.target_warps = warps.target_indices(cfg.warp)
         self.warp_geoms = []
         for k in range(self.n_warps):
-            nseg = cfg.warp.target_segments if k in self.target_warps else cfg.warp.neighbour_segments
+            nseg = warps.warp_segments(cfg.warp, k)
             self.warp_geoms.append(
                 np.array([name(m, mujoco.mjtObj.mjOBJ_GEOM, f"loom/w{k}_g{s}") for s in range(nseg)])
             )
         self.warp_points_m = cfg.warp.target_segments + 1
         self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
+        self.static_warps = np.array([warps.is_static(cfg.warp, k) for k in range(self.n_warps)])
         self.grasps = {}
         for eqname, _, _ in GRASPS:
             site, jaw, end = _GRASP_SITES[eqname]
@@ -249,13 +250,20 @@ class Simulator:
         return out
 
     def warp_tensions(self) -> np.ndarray:
-        """(W,) tension of each warp, N: magnitude of the force at its top pin."""
+        """(W,) tension of each warp, N: magnitude of the force at its top pin.
+
+        A static neighbour warp (``warp.neighbour_model='static'``) is rigid and has no pin: it reads as
+        the configured ``warp.tension``.
+        """
         d = self.data
         sel = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
         ids = d.efc_id[sel]
         f = d.efc_force[sel]
         out = np.zeros(self.n_warps)
         for k, eq in enumerate(self.pin_eqs):
+            if self.static_warps[k]:
+                out[k] = self.cfg.warp.tension
+                continue
             rows = f[ids == eq]
             out[k] = float(np.linalg.norm(rows)) if len(rows) else 0.0
         return out

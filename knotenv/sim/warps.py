@@ -28,11 +28,23 @@ def target_indices(cfg: WarpConfig) -> tuple[int, int]:
     return cfg.n_neighbours, cfg.n_neighbours + 1
 
 
+def warp_segments(cfg: WarpConfig, k: int) -> int:
+    """Capsule links of warp ``k`` (a static neighbour is one rigid capsule)."""
+    if k in target_indices(cfg):
+        return cfg.target_segments
+    return 1 if cfg.neighbour_model == "static" else cfg.neighbour_segments
+
+
+def is_static(cfg: WarpConfig, k: int) -> bool:
+    return cfg.neighbour_model == "static" and k not in target_indices(cfg)
+
+
 def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujoco.MjSpec:
     """Warps named ``w{k}_...``; ``x_offsets`` (metres) perturbs each warp's x.
 
     The top pin is as stiff as stays stable (time constant 5 timesteps): a soft pin
-    would let the 15 N tension stretch it by millimetres.
+    would let the 15 N tension stretch it by millimetres. With ``neighbour_model='static'``
+    each neighbour warp is a single capsule welded to the world (no joints, pin or tensioner).
     """
     spec = mujoco.MjSpec()
     xs = warp_x_positions(cfg)
@@ -42,8 +54,21 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujo
     length = cfg.z_top - cfg.z_bottom
     for k, x in enumerate(xs):
         is_target = k in (tl, tr)
-        nseg = cfg.target_segments if is_target else cfg.neighbour_segments
+        nseg = warp_segments(cfg, k)
         seg = length / nseg
+        if is_static(cfg, k):
+            body = spec.worldbody.add_body(name=f"w{k}_s0", pos=[x, 0.0, cfg.z_bottom])
+            g = body.add_geom(
+                name=f"w{k}_g0",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, 0, 0, length],
+                size=[cfg.radius, 0, 0],
+                rgba=RGBA["warp"],
+                friction=[cfg.friction, 0.005, 0.0001],
+            )
+            collision(g, WARP, SPREADER)
+            body.add_site(name=f"w{k}_top", pos=[0, 0, length], size=[2e-4, 0, 0], group=3)
+            continue
         mass = cfg.linear_density * seg * cfg.mass_scale
         tens = spec.worldbody.add_body(name=f"w{k}_tensioner", pos=[x, 0.0, cfg.z_bottom])
         tens.add_geom(

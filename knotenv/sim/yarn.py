@@ -45,9 +45,7 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
     parent = root
     for i in range(m + 1, n):  # forward branch toward end 1
         b = parent.add_body(name=f"seg{i}", pos=[seg, 0, 0])
-        b.add_joint(
-            name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, stiffness=k, damping=cfg.damping, armature=cfg.armature
-        )
+        _add_joint(b, i, k, cfg)
         _add_capsule(b, i, seg, mass, cfg, forward=True)
         parent = b
     parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
@@ -58,9 +56,7 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
             pos=[0, 0, 0] if i == m - 1 else [seg, 0, 0],
             quat=[0, 0, 0, 1] if i == m - 1 else [1, 0, 0, 0],
         )
-        b.add_joint(
-            name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, stiffness=k, damping=cfg.damping, armature=cfg.armature
-        )
+        _add_joint(b, i, k, cfg)
         _add_capsule(b, i, seg, mass, cfg, forward=False)
         parent = b
     parent.add_site(name="end0", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
@@ -69,6 +65,20 @@ def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> muj
             for j in range(i + 2, min(n, i + cfg.self_exclude + 1)):
                 spec.add_exclude(bodyname1=f"seg{i}", bodyname2=f"seg{j}")
     return spec
+
+
+def _add_joint(body, i: int, k: float, cfg: YarnConfig):
+    """A ball joint ``yj{i}``, or (``joint_type='hinge_pair'``) two bending hinges ``yj{i}_y``/``yj{i}_z``.
+
+    The segment lies along its body's x axis, so the hinges about y and z bend it and only the twist
+    about the yarn's own axis is lost; a round yarn's twist does not change its centre line.
+    """
+    kw = dict(stiffness=k, damping=cfg.damping, armature=cfg.armature)
+    if cfg.joint_type == "ball":
+        body.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, **kw)
+        return
+    for ax, axis in (("y", [0, 1, 0]), ("z", [0, 0, 1])):
+        body.add_joint(name=f"yj{i}_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, **kw)
 
 
 def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig, forward: bool):

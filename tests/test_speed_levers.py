@@ -1,0 +1,93 @@
+"""The speed-lever fields (#12) reach the compiled model, and the model they build is still the scene."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from knotenv.config import ConfigError, make_config
+from knotenv.sim.simulator import Simulator
+
+
+def _sim(fidelity="standard", **kv):
+    return Simulator(make_config({k.replace("__", "."): v for k, v in kv.items()}, fidelity))
+
+
+@pytest.mark.parametrize("fidelity", ["standard", "fast"])
+def test_island_off_sets_the_disable_flag(fidelity):
+    on, off = _sim(fidelity), _sim(fidelity, sim__island=False)
+    bit = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    assert not on.model.opt.disableflags & bit
+    assert off.model.opt.disableflags & bit
+    assert off.model.nv == on.model.nv
+
+
+def test_tolerance_reaches_the_solver():
+    assert _sim(sim__tolerance=1e-5).model.opt.tolerance == pytest.approx(1e-5)
+
+
+@pytest.mark.parametrize("fidelity", ["standard", "fast"])
+def test_hinge_pair_yarn_drops_the_twist_dof_and_keeps_the_pose(fidelity):
+    ball, hinge = _sim(fidelity), _sim(fidelity, yarn__joint_type="hinge_pair")
+    n = ball.cfg.yarn.segments
+    assert ball.model.nv - hinge.model.nv == n - 1  # one twist DoF per inter-segment joint
+    m = hinge.model
+    yarn_joints = [j for j in range(m.njnt) if m.joint(j).name.startswith("yarn/yj")]
+    assert len(yarn_joints) == 2 * (n - 1)
+    assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in yarn_joints)
+    k = ball.cfg.yarn.bending_stiffness / (ball.cfg.yarn.length / n)
+    np.testing.assert_allclose(m.jnt_stiffness[yarn_joints], k)
+    # The presented inverted U is reproduced as well as with ball joints.
+    np.testing.assert_allclose(hinge.yarn_points(), ball.yarn_points(), atol=1e-9)
+
+
+def test_hinge_pair_yarn_bends_out_of_plane():
+    """A yarn on hinge pairs still bends about both axes: a sideways poke turns the tip out of the plane."""
+    s = _sim(yarn__joint_type="hinge_pair")
+    m, d = s.model, s.data
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "yarn/yj3_z")
+    before = s.yarn_points()[0].copy()
+    d.qpos[m.jnt_qposadr[j]] += 0.3
+    mujoco.mj_kinematics(m, d)
+    assert np.linalg.norm(s.yarn_points()[0] - before) > 1e-4
+
+
+@pytest.mark.parametrize("fidelity", ["standard", "fast"])
+def test_static_neighbour_warps_have_no_dof_and_keep_their_place(fidelity):
+    chain, static = _sim(fidelity), _sim(fidelity, warp__neighbour_model="static")
+    w = chain.cfg.warp
+    n_nb = 2 * w.n_neighbours
+    # Each chained neighbour has a tensioner slide and two hinges per link.
+    assert chain.model.nv - static.model.nv == n_nb * (1 + 2 * w.neighbour_segments)
+    tl, tr = static.target_warps
+    for k in range(static.n_warps):
+        body = static.model.body(f"loom/w{k}_s0")
+        if k in (tl, tr):
+            assert body.jntnum[0] == 2
+        else:
+            assert body.jntnum[0] == 0 and body.weldid[0] == 0  # welded to the world
+    pc, ps = chain.warp_points(), static.warp_points()
+    assert ps.shape == pc.shape
+    np.testing.assert_allclose(ps[:, :, :2], pc[:, :, :2], atol=2e-4)  # same x, y
+    t = static.warp_tensions()
+    nb = [k for k in range(static.n_warps) if k not in (tl, tr)]
+    np.testing.assert_allclose(t[nb], w.tension)
+    assert (t[[tl, tr]] > 0).all()
+
+
+def test_static_neighbours_block_the_yarn():
+    """A static neighbour is still a collider for the yarn (same contact classes as a chained one)."""
+    s = _sim(warp__neighbour_model="static")
+    m = s.model
+    g = m.geom("loom/w0_g0").id
+    y = m.geom("yarn/yg0").id
+    assert (m.geom_contype[g] & m.geom_conaffinity[y]) or (m.geom_contype[y] & m.geom_conaffinity[g])
+
+
+@pytest.mark.parametrize(
+    "key,value", [("yarn.joint_type", "hinge"), ("warp.neighbour_model", "rigid"), ("sim.island", "maybe")]
+)
+def test_bad_lever_values_name_the_field(key, value):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        make_config({key: value})
