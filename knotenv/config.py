@@ -184,8 +184,9 @@ class SimConfig:
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
     island: bool = F(
-        True,
-        doc="speed lever: solve constraint islands separately; False sets mjDSBL_ISLAND (docs/speed-levers.md)",
+        False,
+        doc="speed lever: solve constraint islands separately; False (default) sets mjDSBL_ISLAND: one solve is "
+        "cheaper here, the main island holds most DoF (L1 std 1.05x, fast 1.01x; docs/speed-levers.md)",
     )
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
 

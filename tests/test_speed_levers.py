@@ -16,7 +16,7 @@ def _sim(fidelity="standard", **kv):
 
 @pytest.mark.parametrize("fidelity", ["standard", "fast"])
 def test_island_off_sets_the_disable_flag(fidelity):
-    on, off = _sim(fidelity), _sim(fidelity, sim__island=False)
+    on, off = _sim(fidelity, sim__island=True), _sim(fidelity, sim__island=False)
     bit = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     assert not on.model.opt.disableflags & bit
     assert off.model.opt.disableflags & bit
@@ -29,7 +29,7 @@ def test_tolerance_reaches_the_solver():
 
 @pytest.mark.parametrize("fidelity", ["standard", "fast"])
 def test_hinge_pair_yarn_drops_the_twist_dof_and_keeps_the_pose(fidelity):
-    ball, hinge = _sim(fidelity), _sim(fidelity, yarn__joint_type="hinge_pair")
+    ball, hinge = _sim(fidelity, yarn__joint_type="ball"), _sim(fidelity, yarn__joint_type="hinge_pair")
     n = ball.cfg.yarn.segments
     assert ball.model.nv - hinge.model.nv == n - 1  # one twist DoF per inter-segment joint
     m = hinge.model
@@ -91,3 +91,15 @@ def test_static_neighbours_block_the_yarn():
 def test_bad_lever_values_name_the_field(key, value):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         make_config({key: value})
+
+
+def test_interleaved_ratio_plays_both_sides_on_the_same_seeds():
+    """Lockstep A/B: same seed, same episode at equal settings; a different setting is timed on its own side."""
+    from knotenv.bench.interleave import interleaved
+
+    short = {"task.time_limit": 0.5}
+    r = interleaved({**short, "sim.island": True}, {**short, "sim.island": False}, "fast", [10000], level=1)
+    assert r["old_sim_s"] == pytest.approx(0.5, abs=0.02) and r["new_sim_s"] == pytest.approx(0.5, abs=0.02)
+    assert r["old_failures"] == r["new_failures"] == ["time limit"]
+    assert r["speedup"] == pytest.approx(r["old_cpu_per_sim_s"] / r["new_cpu_per_sim_s"])
+    assert r["old_cpu_per_sim_s"] > 0 and r["new_cpu_per_sim_s"] > 0
