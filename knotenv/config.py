@@ -177,7 +177,13 @@ class SimConfig:
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
     iterations: int = F(30, 1, 1000, "solver iterations")
     ls_iterations: int = F(20, 1, 1000, "line-search iterations")
-    tolerance: float = F(1e-8, 1e-12, 1e-2, "solver tolerance (early exit)")
+    tolerance: float = F(
+        1e-5,
+        1e-12,
+        1e-2,
+        "solver tolerance (early exit); speed lever: 1e-5 against 1e-8 is L1 std 1.32x, fast 1.06x and ties "
+        "as well (docs/speed-levers.md)",
+    )
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
     contact_solimp: tuple = F(
         (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
