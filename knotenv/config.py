@@ -76,15 +76,15 @@ class YarnConfig:
     density: float = F(650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³ (wool fibre 1310, packing ~0.5)")
     mass_scale: float = F(300.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
     damping: float = F(2e-6, 0.0, 1e-2, "crutch: joint damping between segments, N·m·s/rad")
-    armature: float = F(1e-10, 0.0, 1e-6, "crutch: rotor inertia on the yarn ball joints, kg·m² (calms squeezes)")
+    armature: float = F(1e-10, 0.0, 1e-6, "crutch: rotor inertia on the yarn joints, kg·m² (calms squeezes)")
     friction: float = F(0.45, 0.05, 2.0, "yarn–yarn sliding friction (wool on wool, docs/model.md)")
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
     joint_type: str = F(
-        "ball",
+        "hinge_pair",
         choices=("ball", "hinge_pair"),
-        doc="speed lever: 'hinge_pair' joins segments by two bending hinges (no twist DoF, 1 DoF fewer per "
-        "joint) instead of a ball joint (docs/speed-levers.md)",
+        doc="speed lever: 'hinge_pair' (default) joins segments by two bending hinges (no twist DoF, 1 DoF fewer "
+        "per joint) instead of a ball joint: L1 std 1.43x, fast 1.29x (docs/speed-levers.md)",
     )
 
 

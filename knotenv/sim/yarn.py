@@ -1,4 +1,4 @@
-"""Pile yarn builder: a chain of capsules on ball joints with bending stiffness.
+"""Pile yarn builder: a chain of capsules on hinge pairs (or ball joints) with bending stiffness.
 
 The free joint sits on the middle segment and the chain grows in two
 branches, which keeps the kinematic tree shallow (better conditioned than a
