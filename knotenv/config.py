@@ -264,6 +264,11 @@ FAST_OVERRIDES: dict[str, Any] = {
     "yarn.segments": 16,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
+    # 16 segments of 1.9 mm bend > 90 deg per joint round a warp, where a hinge pair is singular (gimbal lock):
+    # with hinge pairs the posed Persian knot (tests/test_pulltest.py) comes apart at fast fidelity.
+    "yarn.joint_type": "ball",
+    # island solving stays on at fast: off gains 1 % there and the posed tail-over-collar knot goes unstable.
+    "sim.island": True,
 }
 
 
