@@ -25,6 +25,7 @@ BLOCKS = (
     "parallel",
     "memory",
     "cost_growth",
+    "levers",
 )
 # figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
 # bench fault), and a second env may reuse memory the allocator already holds
@@ -142,3 +143,15 @@ def test_bad_runs_refused():
         bench.main(["--quick", "--runs", "0"])
     with pytest.raises(ValueError, match="runs"):
         bench.run(quick=True, runs=0)
+
+
+def test_levers_block_is_an_interleaved_ratio_at_level_1(quick):
+    """The pre-#12 vs current block: both sides played the same level-1 seeds; the ratio is of their CPU costs."""
+    for fid in ("standard", "fast"):
+        r = quick["levers"][fid]
+        assert r["level"] == 1 and r["episodes"] == len(r["seeds"]) >= 1
+        assert r["old_cpu_per_sim_s"] > 0 and r["new_cpu_per_sim_s"] > 0
+        assert r["speedup"] == pytest.approx(r["old_cpu_per_sim_s"] / r["new_cpu_per_sim_s"])
+        assert 0 <= r["new_successes"] <= r["episodes"]
+        assert quick[f"speedup_vs_pre12_{fid}"] == r["speedup"]
+        assert quick[f"knots_per_cpu_hour_L1_{fid}"] >= 0

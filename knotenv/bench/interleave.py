@@ -24,6 +24,14 @@ from knotenv.config import parse_kv
 from policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
+# The speed levers of #12 at their values before it (docs/speed-levers.md): ``old`` of the bench's ratio.
+PRE_12 = {
+    "sim.island": True,
+    "sim.tolerance": 1e-8,
+    "yarn.joint_type": "ball",
+    "warp.neighbour_model": "chain",
+    "warp.neighbour_segments": 2,
+}
 
 
 @dataclass
@@ -96,6 +104,9 @@ def interleaved(old: dict, new: dict, fidelity: str, seeds, level: int = 1) -> d
         "speedup": a.cpu_per_sim_s / b.cpu_per_sim_s,
         "old_successes": sum(a.successes),
         "new_successes": sum(b.successes),
+        "episodes": len(seeds),
+        # verified (pull-tested) knots per hour of one core's CPU time, at this level, new setting
+        "new_knots_per_cpu_hour": 3600.0 * sum(b.successes) / b.cpu if b.cpu else float("nan"),
         "old_failures": a.failures,
         "new_failures": b.failures,
     }

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from knotenv.bench import episode as bench_episode
+from knotenv.bench import interleave as bench_interleave
 from knotenv.bench import parallel as bench_parallel
 from knotenv.bench import pixels as bench_pixels
 from knotenv.bench import sweep as bench_sweep
@@ -41,6 +42,7 @@ MODES = {
         warps=(2, 6),
         sweep_steps=200,
         pixel_steps=100,
+        lever_seeds=(10000,),
     ),
     "full": dict(
         runs=5,
@@ -54,6 +56,7 @@ MODES = {
         warps=(2, 4, 6, 10),
         sweep_steps=500,
         pixel_steps=300,
+        lever_seeds=(10000, 10001, 10002, 10003),
     ),
 }
 # per-run figures of an episode run that get a median/min/max summary
@@ -154,6 +157,12 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         profile[fid] = _profile_block(rr)
     res.update(episodes=episodes, knots_per_core_hour=knots, profile=profile)
 
+    res["levers"] = {}
+    for fid in FIDELITIES:
+        load[f"levers_{fid}"] = loadavg()
+        log(f"pre-#12 vs current settings, interleaved, level 1 ({fid}, seeds {list(p['lever_seeds'])})")
+        res["levers"][fid] = bench_interleave.interleaved(bench_interleave.PRE_12, {}, fid, p["lever_seeds"], level=1)
+
     res["parallel"] = {}
     for fid in p["vec_fidelities"]:
         load[f"parallel_{fid}"] = loadavg()
@@ -188,6 +197,10 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         env_overhead_fast=fast["env_overhead"]["median"],
         knots_per_core_hour_standard=knots["standard"]["median"],
         knots_per_core_hour_fast=knots["fast"]["median"],
+        knots_per_cpu_hour_L1_standard=res["levers"]["standard"]["new_knots_per_cpu_hour"],
+        knots_per_cpu_hour_L1_fast=res["levers"]["fast"]["new_knots_per_cpu_hour"],
+        speedup_vs_pre12_standard=res["levers"]["standard"]["speedup"],
+        speedup_vs_pre12_fast=res["levers"]["fast"]["speedup"],
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
         memory_per_env_mb=mem["first_env_peak_mb"]["median"],
         pixels_extra_step_time_1x84=res["pixels"].get("extra_1x84"),

@@ -52,6 +52,21 @@ def print_tables(res: dict, console: Console | None = None):
         ],
     )
     con.print(t)
+    if res.get("levers"):
+        lv = Table(title="level 1, pre-#12 speed levers vs current defaults, interleaved in lockstep (CPU s per sim s)")
+        for c in ("fidelity", "seeds", "pre-#12", "current", "speed-up", "knots pre/current", "knots per CPU hour"):
+            lv.add_column(c, justify="right")
+        for fid, r in res["levers"].items():
+            lv.add_row(
+                fid,
+                str(len(r["seeds"])),
+                f"{r['old_cpu_per_sim_s']:.3f}",
+                f"{r['new_cpu_per_sim_s']:.3f}",
+                f"{r['speedup']:.3f}×",
+                f"{r['old_successes']}/{r['episodes']} → {r['new_successes']}/{r['episodes']}",
+                f"{r['new_knots_per_cpu_hour']:.0f}",
+            )
+        con.print(lv)
 
     p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median (min–max)")
     for c in ("fidelity", "DummyVecEnv(1)", "SubprocVecEnv(1)", "SubprocVecEnv(2)", "2 env / 1 env"):
