@@ -84,7 +84,8 @@ class YarnConfig:
         "hinge_pair",
         choices=("ball", "hinge_pair"),
         doc="speed lever: 'hinge_pair' (default) joins segments by two bending hinges (no twist DoF, 1 DoF fewer "
-        "per joint) instead of a ball joint: L1 std 1.43x, fast 1.29x (docs/speed-levers.md)",
+        "per joint) instead of a ball joint: L1 std 1.43x; fast keeps 'ball' (a wrap bends > 90 deg per joint "
+        "there, where hinge pairs are singular; docs/speed-levers.md)",
     )
 
 
@@ -192,7 +193,8 @@ class SimConfig:
     island: bool = F(
         False,
         doc="speed lever: solve constraint islands separately; False (default) sets mjDSBL_ISLAND: one solve is "
-        "cheaper here, the main island holds most DoF (L1 std 1.05x, fast 1.01x; docs/speed-levers.md)",
+        "cheaper here, the main island holds most DoF (L1 std 1.05x; fast keeps it on: 1.01x there and a posed "
+        "knot went unstable; docs/speed-levers.md)",
     )
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
 
