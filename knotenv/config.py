@@ -50,6 +50,12 @@ class WarpConfig:
     z_top: float = F(0.05, 0.01, 0.3, "upper end of the simulated warp window")
     target_segments: int = F(6, 2, 40, "capsule links per target warp")
     neighbour_segments: int = F(2, 1, 40, "capsule links per neighbour warp")
+    neighbour_model: str = F(
+        "chain",
+        choices=("chain", "static"),
+        doc="speed lever: 'static' makes each neighbour warp one rigid capsule fixed to the loom (no DoF, no pin; "
+        "its tension reads as warp.tension); 'chain' tensioned links like the targets (docs/speed-levers.md)",
+    )
     linear_density: float = F(1e-3, 1e-5, 1e-1, "mass per length, kg/m (before mass_scale)")
     mass_scale: float = F(100.0, 1.0, 1e4, "crutch: warp link mass multiplier for stability")
     joint_damping: float = F(2e-4, 0.0, 1.0, "crutch: damping on warp link joints, N·m·s/rad")
@@ -70,10 +76,17 @@ class YarnConfig:
     density: float = F(650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³ (wool fibre 1310, packing ~0.5)")
     mass_scale: float = F(300.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
     damping: float = F(2e-6, 0.0, 1e-2, "crutch: joint damping between segments, N·m·s/rad")
-    armature: float = F(1e-10, 0.0, 1e-6, "crutch: rotor inertia on the yarn ball joints, kg·m² (calms squeezes)")
+    armature: float = F(1e-10, 0.0, 1e-6, "crutch: rotor inertia on the yarn joints, kg·m² (calms squeezes)")
     friction: float = F(0.45, 0.05, 2.0, "yarn–yarn sliding friction (wool on wool, docs/model.md)")
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
+    joint_type: str = F(
+        "hinge_pair",
+        choices=("ball", "hinge_pair"),
+        doc="speed lever: 'hinge_pair' (default) joins segments by two bending hinges (no twist DoF, 1 DoF fewer "
+        "per joint) instead of a ball joint: L1 std 1.43x; fast keeps 'ball' (a wrap bends > 90 deg per joint "
+        "there, where hinge pairs are singular; docs/speed-levers.md)",
+    )
 
 
 @dataclass
@@ -165,12 +178,24 @@ class SimConfig:
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
     iterations: int = F(30, 1, 1000, "solver iterations")
     ls_iterations: int = F(20, 1, 1000, "line-search iterations")
-    tolerance: float = F(1e-8, 1e-12, 1e-2, "solver tolerance (early exit)")
+    tolerance: float = F(
+        1e-5,
+        1e-12,
+        1e-2,
+        "solver tolerance (early exit); speed lever: 1e-5 against 1e-8 is L1 std 1.32x, fast 1.06x and ties "
+        "as well (docs/speed-levers.md)",
+    )
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
     contact_solimp: tuple = F(
         (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
+    island: bool = F(
+        False,
+        doc="speed lever: solve constraint islands separately; False (default) sets mjDSBL_ISLAND: one solve is "
+        "cheaper here, the main island holds most DoF (L1 std 1.05x; fast keeps it on: 1.01x there and a posed "
+        "knot went unstable; docs/speed-levers.md)",
+    )
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
 
 
@@ -241,6 +266,11 @@ FAST_OVERRIDES: dict[str, Any] = {
     "yarn.segments": 16,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
+    # 16 segments of 1.9 mm bend > 90 deg per joint round a warp, where a hinge pair is singular (gimbal lock):
+    # with hinge pairs the posed Persian knot (tests/test_pulltest.py) comes apart at fast fidelity.
+    "yarn.joint_type": "ball",
+    # island solving stays on at fast: off gains 1 % there and the posed tail-over-collar knot goes unstable.
+    "sim.island": True,
 }
 
 
