@@ -244,8 +244,8 @@ class ActionConfig:
     arm_speed: float = F(0.1, 1e-4, 2.0, "PPP arm stages arm_x/y/z, m/s (scripted plan: up to 0.075 at level 2)")
     spreader_speed: float = F(0.1, 1e-4, 2.0, "spreader_reach and spreader_open, m/s (scripted: 0.1)")
     finger_speed: float = F(0.05, 1e-4, 2.0, "finger slides, m/s (scripted: 0.04)")
-    finger_rot_speed: float = F(8.0, 0.01, 100.0, "finger rotations, rad/s (scripted: up to 6.2 at level 2; 8 rad/s = 76 rpm)")
-    pile_speed: float = F(0.12, 1e-4, 2.0, "pile_reach, m/s (scripted: 0.118)")
+    finger_rot_speed: float = F(8.0, 0.01, 100.0, "finger rotations, rad/s (scripted: <= 6.2 at level 2)")
+    pile_speed: float = F(0.12, 1e-4, 2.0, "pile_reach, m/s (scripted: 0.092)")
     grip_speed: float = F(0.02, 1e-4, 1.0, "finger_grip and pile_grip jaws, m/s (scripted: 0.02)")
 
 
