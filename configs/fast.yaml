@@ -8,9 +8,6 @@
 env:
   yarn:
     segments: 16
-    joint_type: ball
   warp:
     target_segments: 3
     neighbour_segments: 1
-  sim:
-    island: true

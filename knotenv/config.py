@@ -81,11 +81,11 @@ class YarnConfig:
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
     joint_type: str = F(
-        "hinge_pair",
+        "ball",
         choices=("ball", "hinge_pair"),
-        doc="speed lever: 'hinge_pair' (default) joins segments by two bending hinges (no twist DoF, 1 DoF fewer "
-        "per joint) instead of a ball joint: L1 std 1.43x; fast keeps 'ball' (a wrap bends > 90 deg per joint "
-        "there, where hinge pairs are singular; docs/speed-levers.md)",
+        doc="speed lever (off): 'hinge_pair' joins segments by two bending hinges (no twist DoF, 1 DoF fewer per "
+        "joint) instead of a ball joint: L1 std 1.43x, but the three levers together cost the scripted knot 13 "
+        "points at level 1 (docs/speed-levers.md); singular at fast (a wrap bends > 90 deg per joint there)",
     )
 
 
@@ -179,11 +179,10 @@ class SimConfig:
     iterations: int = F(30, 1, 1000, "solver iterations")
     ls_iterations: int = F(20, 1, 1000, "line-search iterations")
     tolerance: float = F(
-        1e-5,
+        1e-8,
         1e-12,
         1e-2,
-        "solver tolerance (early exit); speed lever: 1e-5 against 1e-8 is L1 std 1.32x, fast 1.06x and ties "
-        "as well (docs/speed-levers.md)",
+        "solver tolerance (early exit); speed lever (off): 1e-5 is L1 std 1.32x, fast 1.06x (docs/speed-levers.md)",
     )
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
     contact_solimp: tuple = F(
@@ -191,10 +190,9 @@ class SimConfig:
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
     island: bool = F(
-        False,
-        doc="speed lever: solve constraint islands separately; False (default) sets mjDSBL_ISLAND: one solve is "
-        "cheaper here, the main island holds most DoF (L1 std 1.05x; fast keeps it on: 1.01x there and a posed "
-        "knot went unstable; docs/speed-levers.md)",
+        True,
+        doc="speed lever: solve constraint islands separately; False sets mjDSBL_ISLAND: one solve is cheaper "
+        "here, the main island holds most DoF (L1 std 1.05x, fast 1.01x; docs/speed-levers.md)",
     )
     max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
 
@@ -266,11 +264,6 @@ FAST_OVERRIDES: dict[str, Any] = {
     "yarn.segments": 16,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
-    # 16 segments of 1.9 mm bend > 90 deg per joint round a warp, where a hinge pair is singular (gimbal lock):
-    # with hinge pairs the posed Persian knot (tests/test_pulltest.py) comes apart at fast fidelity.
-    "yarn.joint_type": "ball",
-    # island solving stays on at fast: off gains 1 % there and the posed tail-over-collar knot goes unstable.
-    "sim.island": True,
 }
 
 

@@ -146,12 +146,12 @@ def test_bad_runs_refused():
 
 
 def test_levers_block_is_an_interleaved_ratio_at_level_1(quick):
-    """The pre-#12 vs current block: both sides played the same level-1 seeds; the ratio is of their CPU costs."""
+    """The defaults vs levers-on block: both sides played the same level-1 seeds; the ratio is of their CPU costs."""
     for fid in ("standard", "fast"):
         r = quick["levers"][fid]
         assert r["level"] == 1 and r["episodes"] == len(r["seeds"]) >= 1
         assert r["old_cpu_per_sim_s"] > 0 and r["new_cpu_per_sim_s"] > 0
         assert r["speedup"] == pytest.approx(r["old_cpu_per_sim_s"] / r["new_cpu_per_sim_s"])
-        assert 0 <= r["new_successes"] <= r["episodes"]
-        assert quick[f"speedup_vs_pre12_{fid}"] == r["speedup"]
+        assert 0 <= r["old_successes"] <= r["episodes"]
+        assert quick[f"speedup_levers_{fid}"] == r["speedup"]
         assert quick[f"knots_per_cpu_hour_L1_{fid}"] >= 0

@@ -24,7 +24,13 @@ from knotenv.config import parse_kv
 from policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
-# The speed levers of #12 at their values before it (docs/speed-levers.md): ``old`` of the bench's ratio.
+# The speed levers of #12 switched on (docs/speed-levers.md): ``new`` of the bench's ratio, the defaults ``old``.
+# Off by default: together they cost the scripted knot 13 points at level 1 (89 % -> 76 %, 200 episodes each).
+LEVERS = {
+    "standard": {"sim.island": False, "sim.tolerance": 1e-5, "yarn.joint_type": "hinge_pair"},
+    "fast": {"sim.tolerance": 1e-5},
+}
+# The lever fields at their values before #12 (= the defaults now).
 PRE_12 = {
     "sim.island": True,
     "sim.tolerance": 1e-8,
@@ -105,7 +111,8 @@ def interleaved(old: dict, new: dict, fidelity: str, seeds, level: int = 1) -> d
         "old_successes": sum(a.successes),
         "new_successes": sum(b.successes),
         "episodes": len(seeds),
-        # verified (pull-tested) knots per hour of one core's CPU time, at this level, new setting
+        # verified (pull-tested) knots per hour of one core's CPU time, at this level, each setting
+        "old_knots_per_cpu_hour": 3600.0 * sum(a.successes) / a.cpu if a.cpu else float("nan"),
         "new_knots_per_cpu_hour": 3600.0 * sum(b.successes) / b.cpu if b.cpu else float("nan"),
         "old_failures": a.failures,
         "new_failures": b.failures,

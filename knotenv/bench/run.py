@@ -160,8 +160,9 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
     res["levers"] = {}
     for fid in FIDELITIES:
         load[f"levers_{fid}"] = loadavg()
-        log(f"pre-#12 vs current settings, interleaved, level 1 ({fid}, seeds {list(p['lever_seeds'])})")
-        res["levers"][fid] = bench_interleave.interleaved(bench_interleave.PRE_12, {}, fid, p["lever_seeds"], level=1)
+        log(f"defaults vs speed levers on, interleaved, level 1 ({fid}, seeds {list(p['lever_seeds'])})")
+        levers = bench_interleave.LEVERS[fid]
+        res["levers"][fid] = bench_interleave.interleaved({}, levers, fid, p["lever_seeds"], level=1)
 
     res["parallel"] = {}
     for fid in p["vec_fidelities"]:
@@ -197,10 +198,10 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         env_overhead_fast=fast["env_overhead"]["median"],
         knots_per_core_hour_standard=knots["standard"]["median"],
         knots_per_core_hour_fast=knots["fast"]["median"],
-        knots_per_cpu_hour_L1_standard=res["levers"]["standard"]["new_knots_per_cpu_hour"],
-        knots_per_cpu_hour_L1_fast=res["levers"]["fast"]["new_knots_per_cpu_hour"],
-        speedup_vs_pre12_standard=res["levers"]["standard"]["speedup"],
-        speedup_vs_pre12_fast=res["levers"]["fast"]["speedup"],
+        knots_per_cpu_hour_L1_standard=res["levers"]["standard"]["old_knots_per_cpu_hour"],
+        knots_per_cpu_hour_L1_fast=res["levers"]["fast"]["old_knots_per_cpu_hour"],
+        speedup_levers_standard=res["levers"]["standard"]["speedup"],
+        speedup_levers_fast=res["levers"]["fast"]["speedup"],
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
         memory_per_env_mb=mem["first_env_peak_mb"]["median"],
         pixels_extra_step_time_1x84=res["pixels"].get("extra_1x84"),
