@@ -36,15 +36,7 @@ def ghiordes(
     th = -np.pi / 2 + a * 1.5 * np.pi  # 270° (front) -> 0 (outer) -> 90° (back) -> 180° (centre side)
     zr = z0 + dz + collar_rise * (1 - a) if collar_rise > 0 else np.full_like(th, z0 + dz)
     wrap_r = np.stack([xr + r_wrap * np.cos(th), r_wrap * np.sin(th), zr], 1)
-    core = np.vstack([wrap_l, wrap_r])
-    tail = (length - np.sum(np.linalg.norm(np.diff(core, axis=0), axis=1))) / 2
-    u = np.array([0.0, -1.0, 0.0])
-    curve = np.vstack(
-        [np.linspace(core[0] + tail * u, core[0], 100), core, np.linspace(core[-1], core[-1] + tail * u, 100)]
-    )
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
-    t = np.linspace(0.0, s[-1], n + 1)
-    return np.stack([np.interp(t, s, curve[:, i]) for i in range(3)], 1)
+    return _with_tails(np.vstack([wrap_l, wrap_r]), length, n)
 
 
 def persian(
@@ -70,7 +62,12 @@ def persian(
     wrap_l = np.stack([xl + r_wrap * np.cos(th), r_wrap * np.sin(th), z0 + (z_collar - z0) * a], 1)
     th = np.pi * (1.0 - a)  # centre side (180°) -> back (90°) -> outer side (0)
     wrap_r = np.stack([xr + r_wrap * np.cos(th), r_wrap * np.sin(th), z_right + (z1 - z_right) * a], 1)
-    core = np.vstack([wrap_l, wrap_r])
+    return _with_tails(np.vstack([wrap_l, wrap_r]), length, n)
+
+
+def _with_tails(core: np.ndarray, length: float, n: int) -> np.ndarray:
+    """``core`` plus both tails straight out to the front (-y), the yarn's ``length`` in all, as n+1 equal-arc
+    points from end 0."""
     tail = (length - np.sum(np.linalg.norm(np.diff(core, axis=0), axis=1))) / 2
     u = np.array([0.0, -1.0, 0.0])
     curve = np.vstack(

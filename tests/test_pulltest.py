@@ -67,11 +67,8 @@ def test_knot_gap_tells_a_tight_knot_from_a_loose_one():
     assert loose == pytest.approx(0.8e-3, abs=0.15e-3)
 
 
-def _settled_knot(**pose):
-    """A posed Ghiordes knot, settled for 0.3 s on the fell with 0.05 N drawing each tail to the front."""
-    c = make_config(fidelity="fast")
-    pose = {"z0": 0.6e-3, "dz": 1.0e-3, **pose}
-    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose))
+def _settle(s):
+    """Let a posed yarn settle for 0.3 s on the fell with 0.05 N drawing each tail to the front."""
     ends = [s.model.site_bodyid[s.model.site(f"yarn/end{k}").id] for k in (0, 1)]
     for b in ends:
         s.data.xfrc_applied[b, :3] = [0.0, -0.05, 0.0]
@@ -79,6 +76,14 @@ def _settled_knot(**pose):
     for b in ends:
         s.data.xfrc_applied[b, :3] = 0.0
     return s
+
+
+def _settled_knot(**pose):
+    """A posed Ghiordes knot, settled for 0.3 s on the fell with 0.05 N drawing each tail to the front."""
+    c = make_config(fidelity="fast")
+    pose = {"z0": 0.6e-3, "dz": 1.0e-3, **pose}
+    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose))
+    return _settle(s)
 
 
 def test_a_tied_knot_passes():
@@ -133,13 +138,7 @@ def _settled_persian(**pose):
     c = make_config(fidelity="fast")
     pose = {"r_wrap": 1.0e-3, **pose}
     s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose))
-    ends = [s.model.site_bodyid[s.model.site(f"yarn/end{k}").id] for k in (0, 1)]
-    for b in ends:
-        s.data.xfrc_applied[b, :3] = [0.0, -0.05, 0.0]
-    s.step(int(0.3 / s.timestep))
-    for b in ends:
-        s.data.xfrc_applied[b, :3] = 0.0
-    return s
+    return _settle(s)
 
 
 def test_a_posed_persian_knot_is_asymmetric_and_holds_the_pile_side_pull():
