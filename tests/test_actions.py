@@ -71,6 +71,19 @@ def test_delta_speed_field_has_its_effect():
     assert np.isclose(d_slow, 0.01 * knot_task(slow).dt) and np.isclose(d_fast, 0.1 * knot_task(fast).dt)
 
 
+def test_finger_rotation_speed_field_has_its_effect():
+    """action.finger_rot_speed bounds the finger rotations' target step (the new plan needs 8 rad/s at level 2)."""
+    slow = make("delta", **{"action.finger_rot_speed": 1.0})
+    fast = make("delta")
+    i = [a.name for a in knot_task(fast).actuators].index("finger_l_rot")
+    for env in (slow, fast):
+        env.reset(seed=0)
+        env.step(np.ones(12, np.float32))
+    d_slow = ctrl(slow)[i] - knot_task(slow).sim.ctrl_default[i]
+    d_fast = ctrl(fast)[i] - knot_task(fast).sim.ctrl_default[i]
+    assert np.isclose(d_slow, 1.0 * knot_task(slow).dt) and np.isclose(d_fast, 8.0 * knot_task(fast).dt)
+
+
 def test_slew_limit_bounds_absolute_target_steps():
     env = make(**{"action.slew_limit": True})
     u = knot_task(env)
