@@ -151,6 +151,13 @@ class WeaverConfig:
     spreader_damping: float = F(0.05, 0.0, 10.0, "spreader carriage slide damping, N·s/m")
     spreader_jaw_damping: float = F(0.02, 0.0, 10.0, "spreader jaw slide damping, N·s/m")
     spreader_force: float = F(5.0, 0.1, 100.0, "spreader reach and opening force limits, N")
+    coupling_solref: float = F(
+        2e-3,
+        1e-4,
+        0.1,
+        "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; at MuJoCo's "
+        "default 20 ms the undriven right jaw weighed nothing against a 15 N warp and was pushed 4 mm off",
+    )
     finger_mass: float = F(2e-3, 1e-4, 0.1, "mass of each finger's slide body (arm 1/2, pad 1/4 of it), kg")
     finger_damping: float = F(0.05, 0.0, 10.0, "finger slide damping, N·s/m")
     finger_rot_damping: float = F(2e-5, 0.0, 1e-2, "finger rotation damping, N·m·s/rad")

@@ -87,12 +87,13 @@ def test_wilson_edge_cases():
 
 
 def test_summarize_counts_hand_made_records():
-    def rec(success, cls, holds, kt, wall, reason):
+    def rec(success, cls, holds, kt, wall, reason, gap=None):
         return {
             "success": success,
             "knot_class": cls,
             "holds": holds,
             "knot_time": kt,
+            "knot_gap": gap,
             "sim_time": 2.0,
             "wall_time": wall,
             "failure_reason": reason,
@@ -100,10 +101,10 @@ def test_summarize_counts_hand_made_records():
         }
 
     eps = [
-        rec(True, "symmetric", True, 1.0, 2.0, None),
-        rec(False, "symmetric", False, 2.0, 3.0, "pull test"),
-        rec(False, "none", None, None, 1.0, "time limit"),
-        rec(True, "symmetric", True, 3.0, 2.0, None),
+        rec(True, "symmetric", True, 1.0, 2.0, None, 0.1e-3),
+        rec(False, "symmetric", False, 2.0, 3.0, "pull test", 0.5e-3),
+        rec(False, "none", None, None, 1.0, "time limit", 2e-3),  # no knot formed: its gap is not a knot's
+        rec(True, "symmetric", True, 3.0, 2.0, None, 0.2e-3),
     ]
     f = summarize(eps)
     assert f["episodes"] == 4 and f["successes"] == 2 and f["success_rate"] == 0.5
@@ -115,8 +116,10 @@ def test_summarize_counts_hand_made_records():
     assert f["wall_time_per_knot"] == pytest.approx(8.0 / 2)
     assert f["wall_time_per_episode"] == pytest.approx(8.0 / 4)
     assert f["failure_reasons"] == {"pull test": 1, "time limit": 1}
+    assert f["knot_gap_median"] == pytest.approx(0.2e-3) and f["knot_gap_measured"] == 3
     none = summarize([rec(False, "none", None, None, 1.0, "time limit")])
     assert none["knot_time_mean"] is None and none["knot_time_p90"] is None and none["wall_time_per_knot"] is None
+    assert none["knot_gap_median"] is None and none["knot_gap_measured"] == 0
 
 
 # ---------------------------------------------------------------------- harness on known outcomes
@@ -457,3 +460,6 @@ def test_scripted_symmetric_end_to_end():
     assert reason.startswith("knot too loose: gap"), reason
     ep = f["per_episode"][0]
     assert 0.0 < f["knot_time_mean"] < ep["sim_time"]
+    # the record carries the gap the reason names, and the summary's median is that one knot's gap
+    assert f["knot_gap_measured"] == 1 and ep["knot_gap"] == f["knot_gap_median"] > 0.3e-3
+    assert reason == f"knot too loose: gap {1e3 * ep['knot_gap']:.2f} mm > 0.30 mm"

@@ -48,12 +48,21 @@ class Episode:
             "knot_class": str(info.get("knot_class", "none")),
             "holds": info.get("knot_holds"),
             "knot_time": info.get("knot_time"),
+            "knot_gap": _finite_or_none(info.get("knot_gap")),
             "sim_time": float(info.get("sim_time", float("nan"))),
             "wall_time": self.wall_time,
             "failure_reason": None if self.success else info.get("failure_reason", "unknown"),
             "return": self.total_reward,
             "steps": self.steps,
         }
+
+
+def _finite_or_none(v) -> float | None:
+    """A float for JSON, or None where the env gave none (or NaN: no knot to measure)."""
+    if v is None:
+        return None
+    v = float(v)
+    return v if np.isfinite(v) else None
 
 
 def _calls(hooks: Iterable[Any], name: str) -> list[Callable]:

@@ -45,6 +45,8 @@ def summarize(episodes: Sequence[dict]) -> dict:
     successes = sum(bool(e["success"]) for e in episodes)
     lo, hi = wilson_interval(successes, n)
     knot_times = [float(e["knot_time"]) for e in episodes if e.get("knot_time") is not None]
+    # the gap of the knots that formed (a knot class other than none); success needs gap <= task.max_gap
+    gaps = [float(e["knot_gap"]) for e in episodes if e.get("knot_gap") is not None and e["knot_class"] != "none"]
     wall = float(sum(e["wall_time"] for e in episodes))
     reasons = Counter(e["failure_reason"] for e in episodes if e.get("failure_reason"))
     classes = Counter(e["knot_class"] for e in episodes)
@@ -58,6 +60,8 @@ def summarize(episodes: Sequence[dict]) -> dict:
         "knot_time_mean": _mean(knot_times),
         "knot_time_p90": float(np.percentile(knot_times, 90)) if knot_times else None,
         "knot_time_measured": len(knot_times),
+        "knot_gap_median": float(np.median(gaps)) if gaps else None,
+        "knot_gap_measured": len(gaps),
         "wall_time_per_knot": wall / successes if successes else None,
         "wall_time_per_episode": wall / n,
         "sim_time_mean": _mean([float(e["sim_time"]) for e in episodes]),

@@ -10,6 +10,8 @@ def _fmt(v, kind: str = "") -> str:
         return f"{100 * v:.0f} %"
     if kind == "ci":
         return f"[{100 * v[0]:.0f}, {100 * v[1]:.0f}] %"
+    if kind == "mm":
+        return f"{1e3 * v:.2f} mm"
     if kind == "s":
         return f"{v:.2f} s"
     if isinstance(v, float):
@@ -25,6 +27,7 @@ ROWS = [
     ("knot held pull test", "holds_rate", "pct"),
     ("knot time mean (sim)", "knot_time_mean", "s"),
     ("knot time p90 (sim)", "knot_time_p90", "s"),
+    ("knot gap median (formed knots)", "knot_gap_median", "mm"),
     ("wall time / knot", "wall_time_per_knot", "s"),
     ("wall time / episode", "wall_time_per_episode", "s"),
     ("mean return", "return_mean", ""),

@@ -171,6 +171,7 @@ def _spreader(spec: mujoco.MjSpec, car, cfg: WeaverConfig, gc: float):
         name="spreader_crank", type=mujoco.mjtEq.mjEQ_JOINT, name1="spreader_jr", name2="spreader_jl"
     )
     eq.data[0:5] = [0, 1, 0, 0, 0]
+    eq.solref = [cfg.coupling_solref, 1.0]
     kp, f = cfg.spreader_kp, cfg.spreader_force
     add_position_actuator(spec, "spreader_reach", "spreader_reach", lo, hi, kp, _kv(kp, m_sp), f)
     add_position_actuator(spec, "spreader_open", "spreader_jl", olo, ohi, kp, _kv(kp, m_sp / 2), f)
@@ -254,6 +255,7 @@ def _fingers(spec: mujoco.MjSpec, car, cfg: WeaverConfig, gc: float):
         )
     eq = spec.add_equality(name="finger_gear", type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_r_jaw", name2="finger_l_jaw")
     eq.data[0:5] = [0, 1, 0, 0, 0]
+    eq.solref = [cfg.coupling_solref, 1.0]
     add_position_actuator(
         spec, "finger_grip", "finger_l_jaw", 0.0, cfg.jaw_travel, cfg.grip_kp, _kv(cfg.grip_kp, m_f / 2), cfg.grip_force
     )
