@@ -150,13 +150,22 @@ class WeaverConfig:
     spreader_mass: float = F(5e-3, 1e-4, 0.5, "spreader carriage mass (its jaws weigh 1/4 of it each), kg")
     spreader_damping: float = F(0.05, 0.0, 10.0, "spreader carriage slide damping, N·s/m")
     spreader_jaw_damping: float = F(0.02, 0.0, 10.0, "spreader jaw slide damping, N·s/m")
-    spreader_force: float = F(5.0, 0.1, 100.0, "spreader reach and opening force limits, N")
+    spreader_force: float = F(
+        1.0,
+        0.1,
+        100.0,
+        "spreader reach and opening force limits, N: spreading two 15 N warps by 0.4 mm at the jaws (18 mm "
+        "above the knot) takes ~0.35 N each; at 5 N the servo drove the 2 g jaws into the warps and their "
+        "chatter threw the legs off (L1, seeds 10000-10079: first half kept both wraps 75/80 at 5 N, 80/80 at 1 N)",
+    )
     coupling_solref: float = F(
-        2e-3,
+        4e-4,
         1e-4,
         0.1,
-        "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; at MuJoCo's "
-        "default 20 ms the undriven right jaw weighed nothing against a 15 N warp and was pushed 4 mm off",
+        "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; MuJoCo's "
+        "soft equality is mass-scaled, so on a 2 g jaw its default 20 ms let the undriven right jaw lag 0.7 mm "
+        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 0.4 ms = 2 x the standard timestep (MuJoCo "
+        "clamps it to 2 x timestep where the step is coarser): 0.01 mm",
     )
     finger_mass: float = F(2e-3, 1e-4, 0.1, "mass of each finger's slide body (arm 1/2, pad 1/4 of it), kg")
     finger_damping: float = F(0.05, 0.0, 10.0, "finger slide damping, N·s/m")

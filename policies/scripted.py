@@ -111,6 +111,8 @@ class ScriptedKnotPolicy:
         the legs against the neighbours and a leg pops round the front of its warp into the central gap."""
         return Phase("spread", 0.10, {"spreader_open": opening}, spread_to_legs=keep_outer_gaps)
 
+    SPREAD_GAIN = 2.0  # spreader opening per metre of outer-gap room (pitch - warp and yarn diameters)
+
     TAILS_UNDER = 1.5e-3  # m: the finger tips pass this far below the collar when they bring the tails out
 
     def tip_height(self, rotation: float) -> float:
@@ -209,7 +211,7 @@ class ScriptedKnotPolicy:
             for name in phase.legs_to_gaps:
                 t[name] = self.inward_rotation(self.cfg.weaver.finger_axis_x - pitch)
         if phase.spread_to_legs:
-            room = 2.0 * (pitch - 2.0 * self.cfg.warp.radius - 2.0 * self.cfg.yarn.radius)
+            room = self.SPREAD_GAIN * (pitch - 2.0 * self.cfg.warp.radius - 2.0 * self.cfg.yarn.radius)
             t["spreader_open"] = float(np.clip(room, 0.3e-3, targets["spreader_open"]))
         if phase.comb_to_knot_top:
             top = self._knot_top(f)

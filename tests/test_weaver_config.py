@@ -65,3 +65,38 @@ def test_the_grasp_capture_fields_decide_whether_a_closing_jaw_catches():
     assert sim._in_jaw(pile, inside, w.grip_capture)
     assert not sim._in_jaw(pile, inside * 1.2, w.grip_capture)
     assert mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_JOINT, "weaver/pile_jaw") >= 0
+
+
+def _spread_both_jaws(coupling_solref: float) -> tuple[float, float, float, float]:
+    """Open the spreader by 1 mm at the warp sheet (standard fidelity, no yarn in the way) and return
+    (left jaw, right jaw) travel and (left, right) target-warp shift at the jaws' height, m."""
+    cfg = make_config({"weaver.coupling_solref": coupling_solref}, fidelity="standard")
+    sim = Simulator(cfg)
+    m, d = sim.model, sim.data
+    names = [a.name for a in sim.actuators]
+    ctrl = sim.ctrl_default.copy()
+    ctrl[names.index("spreader_reach")] = 0.0  # first into the central gap, closed
+    sim.set_ctrl(ctrl)
+    for _ in range(40):
+        assert sim.step()
+    z = sim.data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "weaver/spreader_jaw_l")][2]
+    x0 = [np.interp(z, w[:, 2], w[:, 0]) for w in sim.warp_points()]
+    ctrl[names.index("spreader_open")] = 1.0e-3  # then open
+    sim.set_ctrl(ctrl)
+    for _ in range(30):
+        assert sim.step()
+    q = [d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"weaver/spreader_j{s}")]] for s in "lr"]
+    x1 = [np.interp(z, w[:, 2], w[:, 0]) for w in sim.warp_points()]
+    k = len(x0) // 2  # the target pair is the middle two warps
+    return q[0], q[1], x0[k - 1] - x1[k - 1], x1[k] - x0[k]
+
+
+def test_the_spreader_crank_drives_both_jaws_and_spreads_both_target_warps():
+    """One crank drives both jaws (thesis's double slider crank): the undriven right jaw follows the left, and
+    both target warps move out by about the same amount. At MuJoCo's default 20 ms coupling the right jaw,
+    which weighs a gram, is pushed back by its 15 N warp and only the left warp is spread: the test fails."""
+    jl, jr, dl, dr = _spread_both_jaws(BASE.weaver.coupling_solref)
+    assert abs(jl - jr) < 0.05e-3, (jl, jr)
+    assert dl > 0.3e-3 and dr > 0.3e-3 and abs(dl - dr) < 0.1e-3, (dl, dr)
+    jl, jr, dl, dr = _spread_both_jaws(0.02)
+    assert abs(jl - jr) > 0.2e-3 or abs(dl - dr) > 0.2e-3, (jl, jr, dl, dr)
