@@ -103,13 +103,13 @@ class ScriptedKnotPolicy:
         targets = {"finger_l_slide": self.LEGS_BACK, "finger_r_slide": self.LEGS_BACK}
         targets.update(dict.fromkeys(rotate, angle))
         targets["spreader_reach"] = 0.0
-        return Phase("legs_back", 0.22, targets, back_to_grasp_z=True, legs_to_gaps=rotate)
+        return Phase("legs_back", 0.16, targets, back_to_grasp_z=True, legs_to_gaps=rotate)
 
     def spread(self, opening: float, keep_outer_gaps: bool = False) -> Phase:
         """Open the central gap by ``opening``; with ``keep_outer_gaps`` at most as far as leaves each outer gap
         (where a leg lies) one yarn diameter wide, seen from the local pitch: wider, the target warps squeeze
         the legs against the neighbours and a leg pops round the front of its warp into the central gap."""
-        return Phase("spread", 0.10, {"spreader_open": opening}, spread_to_legs=keep_outer_gaps)
+        return Phase("spread", 0.08, {"spreader_open": opening}, spread_to_legs=keep_outer_gaps)
 
     SPREAD_GAIN = 2.0  # spreader opening per metre of outer-gap room (pitch - warp and yarn diameters)
 
@@ -131,7 +131,7 @@ class ScriptedKnotPolicy:
         """
         return Phase(
             "drop",
-            0.25,
+            0.20,
             {"arm_z": -(self.tip_height(rotation) + self.TAILS_UNDER)},
             tips_under_collar=rotation,
             verify=self.wrapped_event,
@@ -141,7 +141,7 @@ class ScriptedKnotPolicy:
     wrapped_event = "both_wrapped"  # what the drop must leave: each end still round its warp
 
     def tails_out(self) -> Phase:
-        return Phase("tails_out", 0.20, {"finger_l_slide": self.TAILS_FORWARD, "finger_r_slide": self.TAILS_FORWARD})
+        return Phase("tails_out", 0.15, {"finger_l_slide": self.TAILS_FORWARD, "finger_r_slide": self.TAILS_FORWARD})
 
     def tighten_and_beat_up(self) -> list[Phase]:
         """Shared second half: lower, hand the tails to the pile-end gripper, tighten, beat up, release."""
@@ -150,18 +150,18 @@ class ScriptedKnotPolicy:
         lower = -(w.pusher_z - 1.0e-3)  # comb just above the collar: tails and wraps come down with it
         tighten = {"pile_reach": -11e-3, "finger_l_rot": -0.3, "finger_r_rot": -0.3, "spreader_open": 0.0}
         return [
-            Phase("lower", 0.15, {"arm_z": lower}, comb_to_knot_top=self.lower_to_knot),
-            Phase("pile_reach", 0.10, {"pile_reach": -5e-3}, reach_for_tails=True),
+            Phase("lower", 0.12, {"arm_z": lower}, comb_to_knot_top=self.lower_to_knot),
+            Phase("pile_reach", 0.08, {"pile_reach": -5e-3}, reach_for_tails=True),
             Phase("pile_grasp", 0.04, {"pile_grip": CLOSE}, wait_for="pile_holds", timeout=0.1, reach_for_tails=True),
             Phase("hand_over", 0.04, {"finger_grip": OPEN}, wait_for="fingers_free", timeout=0.05),
-            Phase("fingers_away", 0.12, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
+            Phase("fingers_away", 0.08, {"finger_l_slide": -6e-3, "finger_r_slide": -6e-3}),
             Phase("tighten", 0.15, tighten),
             Phase("spreader_out", 0.08, {"spreader_reach": w.spreader_reach_range[0]}),
             Phase("push_down", 0.30, {"arm_z": push}, track_knot_y=True),
             # the comb holds the collar on the fell while the tails are drawn down and out: the weaver's cinch
             Phase("cinch", self.cinch_time, {"pile_reach": w.pile_reach_range[0]}),
             Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05, track_knot_y=True),
-            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}, track_knot_y=True),
+            Phase("retract", 0.06, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}, track_knot_y=True),
         ]
 
     # ------------------------------------------------------------------ protocol
