@@ -161,7 +161,7 @@ class ScriptedKnotPolicy:
             # the comb holds the collar on the fell while the tails are drawn down and out: the weaver's cinch
             Phase("cinch", self.cinch_time, {"pile_reach": w.pile_reach_range[0]}),
             Phase("release", 0.05, {"pile_grip": OPEN}, wait_for="all_free", timeout=0.05, track_knot_y=True),
-            Phase("retract", 0.06, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}, track_knot_y=True),
+            Phase("retract", 0.10, {"pile_reach": w.pile_reach_range[0], "arm_z": push + 2e-3}, track_knot_y=True),
         ]
 
     # ------------------------------------------------------------------ protocol

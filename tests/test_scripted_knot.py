@@ -36,8 +36,8 @@ def test_scripted_symmetric_knot_at_level_0_fast_succeeds():
     assert info["is_success"], info
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: the knot takes 2.25 s (target 2.0 s); faster phases lost wraps")
 def test_scripted_symmetric_knot_takes_at_most_2_s():
+    """Issue #11's knot-time target: first grasp to the weaver starting to clear, in sim time."""
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     info = run(env, SymmetricKnotPolicy(env), 0)
     assert info["knot_time"] is not None and info["knot_time"] <= 2.0, info["knot_time"]
