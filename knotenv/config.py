@@ -255,11 +255,11 @@ class ActionConfig:
 
     mode: str = F("absolute", choices=ACTION_MODES, doc="absolute targets or rate-limited target steps")
     slew_limit: bool = F(False, doc="absolute mode: targets move to the commanded ones at most at the speeds below")
-    arm_speed: float = F(0.1, 1e-4, 2.0, "PPP arm stages arm_x/y/z, m/s (scripted plan: up to 0.075 at level 2)")
+    arm_speed: float = F(0.12, 1e-4, 2.0, "PPP arm stages arm_x/y/z, m/s (scripted plan: up to 0.114 at level 2)")
     spreader_speed: float = F(0.1, 1e-4, 2.0, "spreader_reach and spreader_open, m/s (scripted: 0.1)")
-    finger_speed: float = F(0.05, 1e-4, 2.0, "finger slides, m/s (scripted: 0.04)")
-    finger_rot_speed: float = F(8.0, 0.01, 100.0, "finger rotations, rad/s (scripted: <= 6.2 at level 2)")
-    pile_speed: float = F(0.12, 1e-4, 2.0, "pile_reach, m/s (scripted: 0.092)")
+    finger_speed: float = F(0.06, 1e-4, 2.0, "finger slides, m/s (scripted: 0.053)")
+    finger_rot_speed: float = F(8.0, 0.01, 100.0, "finger rotations, rad/s (scripted: <= 7.0 at level 2)")
+    pile_speed: float = F(0.14, 1e-4, 2.0, "pile_reach, m/s (scripted: up to 0.126 at level 2)")
     grip_speed: float = F(0.02, 1e-4, 1.0, "finger_grip and pile_grip jaws, m/s (scripted: 0.02)")
 
 

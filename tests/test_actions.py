@@ -68,7 +68,9 @@ def test_delta_speed_field_has_its_effect():
         env.step(np.ones(12, np.float32))
     d_slow = ctrl(slow)[0] - knot_task(slow).sim.ctrl_default[0]
     d_fast = ctrl(fast)[0] - knot_task(fast).sim.ctrl_default[0]
-    assert np.isclose(d_slow, 0.01 * knot_task(slow).dt) and np.isclose(d_fast, 0.1 * knot_task(fast).dt)
+    default = knot_task(fast).cfg.action.arm_speed
+    assert default > 0.01 and np.isclose(d_slow, 0.01 * knot_task(slow).dt)
+    assert np.isclose(d_fast, default * knot_task(fast).dt)
 
 
 def test_finger_rotation_speed_field_has_its_effect():
@@ -81,7 +83,9 @@ def test_finger_rotation_speed_field_has_its_effect():
         env.step(np.ones(12, np.float32))
     d_slow = ctrl(slow)[i] - knot_task(slow).sim.ctrl_default[i]
     d_fast = ctrl(fast)[i] - knot_task(fast).sim.ctrl_default[i]
-    assert np.isclose(d_slow, 1.0 * knot_task(slow).dt) and np.isclose(d_fast, 8.0 * knot_task(fast).dt)
+    default = knot_task(fast).cfg.action.finger_rot_speed
+    assert default > 1.0 and np.isclose(d_slow, 1.0 * knot_task(slow).dt)
+    assert np.isclose(d_fast, default * knot_task(fast).dt)
 
 
 def test_slew_limit_bounds_absolute_target_steps():
