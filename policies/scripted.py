@@ -46,9 +46,6 @@ class Phase:
     verify: str | None = None
     retry: str | None = None
     retries: int = 2
-    # target profile over ``duration``: "linear" (constant speed: a velocity step at each end) or "smooth"
-    # (smoothstep 3s^2 - 2s^3: zero speed at both ends, so the x300-mass yarn is not jerked; peak speed x1.5)
-    profile: str = "linear"
 
 
 @dataclass
@@ -285,8 +282,6 @@ class ScriptedKnotPolicy:
             goal.update(self._resolve(ph.targets, m.start))
             goal = self._closed_loop(f, goal, ph, m)
             s = 1.0 if ph.duration <= 0 else min(1.0, (now - m.t_start) / ph.duration)
-            if ph.profile == "smooth":
-                s = s * s * (3.0 - 2.0 * s)
             cur = {k: m.start[k] + s * (goal[k] - m.start[k]) for k in goal}
             m.targets = cur
         else:
