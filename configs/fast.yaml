@@ -7,7 +7,7 @@
 # (tests/test_train.py checks it stays equal to fidelity="fast").
 env:
   yarn:
-    segments: 16
+    segments: 20
   warp:
     target_segments: 3
     neighbour_segments: 1

@@ -85,7 +85,7 @@ class YarnConfig:
         choices=("ball", "hinge_pair"),
         doc="speed lever (off): 'hinge_pair' joins segments by two bending hinges (no twist DoF, 1 DoF fewer per "
         "joint) instead of a ball joint: L1 std 1.43x, but the three levers together cost the scripted knot 13 "
-        "points at level 1 (docs/speed-levers.md); singular at fast (a wrap bends > 90 deg per joint there)",
+        "points at level 1 (docs/speed-levers.md); singular at 16 segments (a wrap bends > 90 deg per joint there)",
     )
 
 
@@ -275,9 +275,11 @@ class KnotEnvConfig:
 
 
 # "fast" fidelity: coarser yarn and warps, same step, and yarn–yarn contact kept (a knot whose
-# yarn could pass through itself would not be a real knot). The knot must still verify.
+# yarn could pass through itself would not be a real knot). The knot must still verify: at 16 yarn
+# segments (1.9 mm chords) it held both pulls but never seated (gap 0.33-0.49 mm at levels 0-1, 0 %
+# verified), at 18 it verified 9/20 at level 1, at 20 it verifies (docs/model.md, "Fast fidelity").
 FAST_OVERRIDES: dict[str, Any] = {
-    "yarn.segments": 16,
+    "yarn.segments": 20,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
 }

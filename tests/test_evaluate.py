@@ -453,7 +453,25 @@ def test_load_sac_falls_back_and_bad_meta_is_rejected(tmp_path, sb3_env):
 # ---------------------------------------------------------------------- end to end
 def test_scripted_symmetric_end_to_end():
     f = ev.evaluate_policy("scripted-symmetric", ENV, episodes=1, seed=0, randomize=0, fidelity="fast", progress=False)
-    # at fast fidelity the knot holds both pulls but is too loose (issue #11): the harness must say exactly that
+    assert f["success_rate"] == 1.0 and f["successes"] == 1 and f["holds_rate"] == 1.0
+    assert not f["failure_reasons"]
+    ep = f["per_episode"][0]
+    assert 0.0 < f["knot_time_mean"] < ep["sim_time"]
+    assert f["knot_gap_measured"] == 1 and ep["knot_gap"] == f["knot_gap_median"] <= 0.3e-3
+
+
+def test_a_loose_knot_is_reported_as_too_loose_end_to_end():
+    """On the 16-segment chain the knot holds both pulls but does not seat: the harness must say exactly that."""
+    f = ev.evaluate_policy(
+        "scripted-symmetric",
+        ENV,
+        episodes=1,
+        seed=0,
+        randomize=0,
+        fidelity="fast",
+        config={"yarn.segments": 16},
+        progress=False,
+    )
     assert f["success_rate"] == 0.0 and f["successes"] == 0
     assert f["holds_rate"] == 1.0
     [reason] = f["failure_reasons"]

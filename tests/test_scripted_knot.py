@@ -18,8 +18,7 @@ def run(env, policy, seed):
 
 
 def test_scripted_symmetric_knot_at_level_0_fast_holds_the_pull_with_the_weaver_clear():
-    """Fast fidelity (16 segments): the knot is symmetric at the pull, the weaver moved clear first, and it
-    holds both pulls; only its tightness misses (gap 0.33 mm > 0.30 mm at 16 segments, see the xfail below)."""
+    """Fast fidelity: the knot is symmetric at the pull, the weaver moved clear first, and it holds both pulls."""
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     info = run(env, SymmetricKnotPolicy(env), 0)
     pull = env.unwrapped._pull
@@ -29,11 +28,19 @@ def test_scripted_symmetric_knot_at_level_0_fast_holds_the_pull_with_the_weaver_
     assert info["pull_time"] > env.unwrapped.cfg.task.clear_time
 
 
-@pytest.mark.xfail(strict=True, reason="issue #11 open: at fast fidelity the knot holds but is loose (gap 0.33 mm)")
-def test_scripted_symmetric_knot_at_level_0_fast_succeeds():
+def test_scripted_symmetric_knot_at_level_0_fast_succeeds_and_is_tight():
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     info = run(env, SymmetricKnotPolicy(env), 0)
-    assert info["is_success"], info
+    assert info["is_success"], info["failure_reason"]
+    assert info["knot_gap"] <= env.unwrapped.cfg.task.max_gap
+
+
+def test_at_16_yarn_segments_the_fast_knot_is_too_loose_to_count():
+    """Why fast fidelity has 20 yarn segments: at 16 the knot holds both pulls but never seats on its warps."""
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={"yarn.segments": 16})
+    info = run(env, SymmetricKnotPolicy(env), 0)
+    assert not info["is_success"]
+    assert info["knot_gap"] > env.unwrapped.cfg.task.max_gap, info["knot_gap"]
 
 
 def test_scripted_symmetric_knot_takes_at_most_2_s():

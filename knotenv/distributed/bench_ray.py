@@ -1,11 +1,12 @@
 """What Ray costs and gives on this machine, measured in one run (figures for docs/scaling.md).
 
-    python -m knotenv.distributed.bench_ray --episodes 8 --steps 2048 --json docs/results/ray_bench.json
+    python -m knotenv.distributed.bench_ray --episodes 8 --repeats 3 --steps 2048 --json docs/results/ray_bench.json
 
 1. Evaluation: the scripted symmetric knot, ``--episodes`` full episodes at randomize 2 and fast
    fidelity, serially, then on 1 and 2 Ray workers (same seeds; the per-episode results are checked to
-   be the serial ones). Ratios: Ray wall time over serial (end to end, and without the one-off
-   actor start-up), episodes per hour of 2 workers over 1.
+   be the serial ones), ``--repeats`` times in turn. Ratios (medians over the rounds): Ray wall time
+   over serial (end to end, and without the one-off actor start-up), episodes per hour of 2 workers
+   over 1.
 2. Training: residual PPO (``configs/default.yaml``, 2 sub-envs, fast, randomize 2, no periodic or
    final eval) for ``--steps`` env steps with ``vec_env=dummy`` and ``vec_env=ray`` (1 env per actor);
    ratio of SB3's env steps per wall second. Also raw stepping (random actions, no learning) of
@@ -39,14 +40,15 @@ def _strip(recs):
     return [{k: v for k, v in r.items() if k != "wall_time"} for r in recs]
 
 
-def bench_eval(episodes: int, randomize: int, fidelity: str) -> dict:
+def _eval_round(episodes: int, randomize: int, fidelity: str) -> dict:
+    """Serial, then 1 and 2 Ray workers, on the same seeds; wall and CPU times and the ratios."""
     from rich.console import Console
 
     from knotenv.distributed.ray_eval import run_policies
     from knotenv.eval.harness import evaluate
 
-    out: dict = {"episodes": episodes, "randomize": randomize, "fidelity": fidelity}
     kw = {"episodes": episodes, "seed": 0, "randomize": randomize, "fidelity": fidelity}
+    out: dict = {}
     load0 = _load()
     t0, c0 = time.perf_counter(), time.process_time()
     rep = evaluate(["scripted-symmetric"], ENV, progress=False, console=Console(file=io.StringIO()), **kw)
@@ -78,6 +80,23 @@ def bench_eval(episodes: int, randomize: int, fidelity: str) -> dict:
         "episodes_per_hour_2_over_1_end_to_end": r1["wall_s"] / r2["wall_s"],
     }
     out["successes"] = serial["successes"]
+    return out
+
+
+def bench_eval(episodes: int, randomize: int, fidelity: str, repeats: int = 1) -> dict:
+    """``repeats`` interleaved rounds of :func:`_eval_round`; the ratios are the rounds' medians.
+
+    One serial run followed by one Ray run compares two stretches of time on a shared VM, whose speed
+    drifts by 10 % or more between minutes; interleaving the runs and taking the median of the per-round
+    ratios keeps that drift out of the ratio.
+    """
+    rounds = [_eval_round(episodes, randomize, fidelity) for _ in range(repeats)]
+    out: dict = {"episodes": episodes, "randomize": randomize, "fidelity": fidelity, "repeats": repeats}
+    out.update({k: rounds[0][k] for k in ("serial", "ray_1", "ray_2", "successes")})
+    out["rounds"] = rounds
+    out["ratios"] = {k: float(np.median([r["ratios"][k] for r in rounds])) for k in rounds[0]["ratios"]}
+    out["ratios_per_round"] = {k: [r["ratios"][k] for r in rounds] for k in rounds[0]["ratios"]}
+    out["identical_to_serial"] = all(r[f"ray_{w}"]["identical_to_serial"] for r in rounds for w in (1, 2))
     return out
 
 
@@ -196,6 +215,7 @@ def bytes_per_step() -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m knotenv.distributed.bench_ray", description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=8)
+    p.add_argument("--repeats", type=int, default=3, help="interleaved serial / 1 / 2 worker rounds (median ratios)")
     p.add_argument("--steps", type=int, default=2048, help="training env steps per vec env kind")
     p.add_argument("--step-steps", type=int, default=300, help="raw stepping: steps per env")
     p.add_argument("--json", metavar="OUT")
@@ -217,7 +237,7 @@ def main(argv=None) -> int:
         "cluster_cpus": ray.cluster_resources().get("CPU"),
     }
     report["bytes_per_step"] = bytes_per_step()
-    report["eval"] = bench_eval(args.episodes, 2, "fast")
+    report["eval"] = bench_eval(args.episodes, 2, "fast", args.repeats)
     with tempfile.TemporaryDirectory() as tmp:
         report["train"] = bench_train(args.steps, tmp)
     report["stepping"] = bench_stepping(args.step_steps)
