@@ -61,6 +61,23 @@ def _flag_overrides(args) -> dict:
     return out
 
 
+def _check_final_eval(rerun, cfg) -> None:
+    """A final evaluation on Ray workers must be possible before hours of training go into it."""
+    import importlib.util
+
+    from knotenv.config import ConfigError
+
+    if cfg.final_eval.workers == 0:
+        return
+    if rerun is not None:
+        raise ConfigError("--rerun records the final evaluation serially; drop it or set final_eval.workers=0")
+    if importlib.util.find_spec("ray") is None:
+        raise ConfigError(
+            f'final_eval.workers={cfg.final_eval.workers} needs Ray: pip install -e ".[ray]" '
+            "(or set final_eval.workers=0)"
+        )
+
+
 def prepare(argv: list[str]):
     """Parse and resolve everything; raises ConfigError before any training. Returns (cfg, run_dir, resume, rerun)."""
     from knotenv.config import ConfigError, parse_kv
@@ -90,9 +107,12 @@ def prepare(argv: list[str]):
             raise ConfigError(f"--resume keeps the run's config; {bad} may not change (allowed: {list(RESUME_KEYS)})")
         if not (run / "config.yaml").is_file():
             raise ConfigError(f"--resume {str(run)!r}: no config.yaml there; is it a run folder?")
-        return resolve(run / "config.yaml", cli), run, True, args.rerun
+        cfg = resolve(run / "config.yaml", cli)
+        _check_final_eval(args.rerun, cfg)
+        return cfg, run, True, args.rerun
     configs = args.config or [str(DEFAULT_CONFIG)]
     cfg = resolve(*configs, cli)
+    _check_final_eval(args.rerun, cfg)
     run = Path(args.run_dir) if args.run_dir else default_run_dir(configs[0], ROOT / "runs")
     if (run / "config.yaml").exists():
         raise ConfigError(f"--run-dir {str(run)!r} already holds a run; pick a new folder or use --resume")

@@ -110,12 +110,25 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
     strip = lambda recs: [{k: v for k, v in r.items() if k != "wall_time"} for r in recs]
     assert strip(dist[spec]["per_episode"]) == strip(serial)
     assert set(tmp.glob("knotenv-policies-*")) == before  # the workers removed the shipped models
+    # train.py's final evaluation on Ray workers (final_eval.workers) gives the in-process one's episodes
+    from knotenv.training.trainer import final_evaluation
+
+    fe = {"final_eval.episodes": 2, "final_eval.transfer": False, "final_eval.baseline": "scripted-symmetric"}
+    got = {}
+    for w in (0, 2):
+        cfg = resolve(runs["ray"] / "config.yaml", {**fe, "final_eval.workers": w})
+        report = final_evaluation(cfg, runs["ray"])["eval"]
+        got[w] = {k: strip(v["per_episode"]) for k, v in report["policies"].items()}
+        assert ("--ray" in report["command"]) == (w > 0)
+    assert got[0] == got[2] and len(got[0]) == 2
 
 
 @pytest.mark.parametrize(
     "over,words",
     [
         ({"train.ray_address": "auto"}, "only used with train.vec_env=ray"),
+        ({"train.ray_envs_per_actor": 2}, "only used with train.vec_env=ray"),
+        ({"final_eval.workers": -1}, "final_eval.workers"),
         ({"train.vec_env": "ray", "train.ray_address": "nohost"}, "train.ray_address"),
         ({"train.vec_env": "ray", "train.ray_envs_per_actor": 65}, "train.ray_envs_per_actor"),
         ({"train.vec_env": "rya"}, "train.vec_env"),
@@ -124,6 +137,11 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
 def test_bad_ray_training_config_is_refused(over, words):
     with pytest.raises(ConfigError, match=words):
         resolve(CONFIGS / "default.yaml", over)
+
+
+def test_final_eval_workers_take_the_ray_address():
+    cfg = resolve(CONFIGS / "default.yaml", {"final_eval.workers": 2, "train.ray_address": "auto"})
+    assert cfg.final_eval.workers == 2 and cfg.train.ray_address == "auto"
 
 
 def test_bytes_per_step_are_the_obs_and_action_sizes():

@@ -103,6 +103,26 @@ def test_bad_config_refused_before_training(tmp_path, capsys, override, words):
     assert not run.exists()  # nothing was started
 
 
+def test_rerun_recording_with_ray_final_eval_workers_is_refused_before_training(tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), "--rerun", str(tmp_path / "f.rrd")]
+    assert train_script.main([*argv, "final_eval.workers=2"]) == 2
+    assert "final_eval.workers=0" in capsys.readouterr().err
+    assert not run.exists()
+
+
+def test_final_eval_on_ray_without_ray_installed_is_refused_before_training(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
+    run = tmp_path / "run"
+    argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), "final_eval.workers=2"]
+    assert train_script.main(argv) == 2
+    assert ".[ray]" in capsys.readouterr().err
+    assert not run.exists()
+
+
 def test_bad_yaml_key_refused(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("train:\n  algo: ppo\n  totl_timesteps: 10\n")

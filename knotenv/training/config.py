@@ -70,7 +70,9 @@ class RunSection:
         doc="dummy: in-process; subproc: one process per sub-env; ray: sub-envs in Ray actors (docs/scaling.md)",
         choices=("dummy", "subproc", "ray"),
     )
-    ray_address: str = F("local", doc="vec_env=ray only: local | auto | HOST:PORT of the head node")
+    ray_address: str = F(
+        "local", doc="vec_env=ray or final_eval.workers > 0 only: local | auto | HOST:PORT of the head node"
+    )
     ray_envs_per_actor: int = F(0, 0, 64, "vec_env=ray only: sub-envs per Ray actor; 0 = spread over the cluster CPUs")
     seed: int = F(0, 0, 2**31 - 1, "seeds torch, numpy, the envs and the action spaces")
     torch_threads: int = F(1, 1, 64, "torch.set_num_threads")
@@ -158,6 +160,13 @@ class FinalEvalSection:
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     seed: int = F(10_000, 0, 2**31 - 1, "evaluation seed (disjoint from training seeds)")
     baseline: str = F("scripted-symmetric", check=_baseline)
+    workers: int = F(
+        0,
+        0,
+        4096,
+        "0: run the episodes in this process; N: on N Ray workers at train.ray_address (the .[ray] extra), "
+        "with the same per-episode results",
+    )
     rerun_episodes: int = F(0, 0, 10**5, "with --rerun: record only the first K episodes per policy; 0 = all")
 
 
@@ -187,11 +196,13 @@ class TrainConfig:
 DERIVED_KEYS = ("env_resolved",)
 
 
-def _check_ray(t: RunSection) -> None:
+def _check_ray(t: RunSection, final_workers: int) -> None:
     from knotenv.distributed import check_address
 
-    if t.vec_env != "ray" and (t.ray_address != "local" or t.ray_envs_per_actor != 0):
-        raise ConfigError("train.ray_address and train.ray_envs_per_actor are only used with train.vec_env=ray")
+    if t.vec_env != "ray" and t.ray_envs_per_actor != 0:
+        raise ConfigError("train.ray_envs_per_actor is only used with train.vec_env=ray")
+    if t.vec_env != "ray" and final_workers == 0 and t.ray_address != "local":
+        raise ConfigError("train.ray_address is only used with train.vec_env=ray or final_eval.workers > 0")
     try:
         check_address(t.ray_address)
     except ValueError as e:
@@ -213,7 +224,7 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             raise ConfigError(f"ppo.batch_size={p.batch_size} must be <= ppo.n_steps * train.n_envs = {rollout}")
     if t.algo == "sac" and cfg.sac.batch_size > cfg.sac.buffer_size:
         raise ConfigError(f"sac.batch_size={cfg.sac.batch_size} must be <= sac.buffer_size={cfg.sac.buffer_size}")
-    _check_ray(t)
+    _check_ray(t, cfg.final_eval.workers)
     if not isinstance(cfg.env, dict):
         raise ConfigError(f"env must be a mapping of KnotEnvConfig overrides, got {cfg.env!r}")
     for fid in {t.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity}:

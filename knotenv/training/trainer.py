@@ -165,6 +165,8 @@ def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> d
         "randomize": cfg.final_randomize,
         "config": dict(cfg.env) or None,
     }
+    if fe.workers > 0:
+        common.update(ray=cfg.train.ray_address, workers=fe.workers)
     rec = {"rerun": rerun, "rerun_episodes": fe.rerun_episodes or None} if rerun else {}
     report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", **rec, **common)
     out = {"eval": report}
