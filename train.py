@@ -67,7 +67,7 @@ def _check_final_eval(rerun, cfg) -> None:
 
     from knotenv.config import ConfigError
 
-    if cfg.final_eval.workers == 0:
+    if cfg.final_eval.workers == 0 or cfg.final_eval.episodes == 0:
         return
     if rerun is not None:
         raise ConfigError("--rerun records the final evaluation serially; drop it or set final_eval.workers=0")

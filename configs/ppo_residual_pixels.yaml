@@ -2,9 +2,9 @@
 # correcting the scripted symmetric knot at randomize=1 (appearance randomization on: yarn/warp colours,
 # lighting, camera jitter). The scripted base acts on the state part; the learned policy sees both.
 #   MUJOCO_GL=egl python train.py --config configs/ppo_residual_pixels.yaml
-# Budget: <= 2 h of training on 2 shared CPU cores: 52 env steps/s measured with the CNN updates (a 30k-step
-# run, docs/pixels.md), so 350k steps ~ 1.9 h (not run in full yet); then the final evaluation through the
-# same harness, against the scripted knot.
+# Budget: <= 2 h on 2 CPU cores, training and final evaluation together (docs/pixels.md has the measured run).
+# The final evaluation runs on 2 Ray workers of a local runtime (final_eval.workers; the .[ray] extra):
+# the same harness and per-episode results as in-process, in half the wall time.
 train:
   algo: ppo
   mode: residual
@@ -12,7 +12,7 @@ train:
   obs_mode: state+pixels
   randomize: 1
   fidelity: fast
-  total_timesteps: 350000
+  total_timesteps: 160000
   n_envs: 2
   vec_env: dummy          # one GL context per sub-env, in this process
   seed: 0
@@ -50,7 +50,8 @@ eval:
 checkpoint:
   freq: 20000
 final_eval:
-  episodes: 50
+  episodes: 40
   fidelity: standard
   transfer: true
   baseline: scripted-symmetric
+  workers: 2

@@ -98,6 +98,11 @@ class FellConfig:
     depth: float = F(6e-3, 1e-3, 0.05, "fell extent along y (front to back)")
     weft_radius: float = F(0.4e-3, 0.1e-3, 2e-3, "radius of the last weft line, drawn on the fell")
     friction: float = F(0.8, 0.0, 2.0, "yarn–fell friction (wool pile on the previous row and the cotton weft)")
+    neighbour_knot: bool = F(
+        False,
+        doc="reserve static capsules for the previous knot of the row, two pitches to the left, placed at reset "
+        "from options['neighbour_knot'] (LoomCycle turns this on; knotenv/sim/neighbour_knot.py)",
+    )
 
 
 @dataclass

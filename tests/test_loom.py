@@ -18,6 +18,7 @@ from knotenv.envs.knot import knot_task
 from knotenv.loom.config import LoomConfig, make_loom_config
 from knotenv.loom.mechanisms import LoomMechanisms, MechanismFault, Trapezoid, geneva_angle
 from knotenv.loom.patterns import Pattern, PatternError, save_text
+from knotenv.loom.yarn_colour import hex_to_rgba
 from policies.scripted import SymmetricKnotPolicy
 
 PITCH, TENSION = 2.5e-3, 15.0
@@ -196,6 +197,31 @@ def test_reward_terms_sum_to_the_reward(woven):
         if info["knot_done"]:
             assert info["reward_terms"]["pattern"] > 0 and info["knot_final_info"]["is_success"]
     assert knots_done == 2
+
+
+def test_the_second_knot_is_tied_beside_the_first(woven):
+    """Knots stay on the warps: the second knot's scene holds the first knot's final shape, two pitches left."""
+    env, steps, _, _ = woven
+    first = next(s[2]["knot_final_info"] for s in steps[1:] if s[2]["knot_done"])
+    task = env.unwrapped.knot_task
+    sim, cfg = task.sim, task.cfg
+    p = np.asarray(first["knot_shape"]) + [-2 * cfg.warp.pitch, 0.0, cfg.fell.z_top]
+    mocap = sim.model.body_mocapid[sim.model.geom_bodyid[sim.neighbour_geoms]]
+    np.testing.assert_allclose(sim.data.mocap_pos[mocap], (p[1:] + p[:-1]) / 2)
+    # drawn in the first knot's colour (the pattern's colour 0), while the second yarn has colour 1
+    np.testing.assert_allclose(sim.model.geom_rgba[sim.neighbour_geoms[0]], hex_to_rgba("#b22222"))
+
+
+def test_without_neighbour_knots_every_knot_is_tied_alone():
+    env = gym.make(
+        "knotenv/LoomCycle-v0",
+        pattern=_two_colour_pattern(),
+        fidelity="fast",
+        loom_config={"sim": {"neighbour_knots": False}},
+    )
+    assert len(env.unwrapped.knot_task.sim.neighbour_geoms) == 0
+    on = gym.make("knotenv/LoomCycle-v0", pattern=_two_colour_pattern(), fidelity="fast")
+    assert len(on.unwrapped.knot_task.sim.neighbour_geoms) == on.unwrapped.knot_task.cfg.yarn.segments
 
 
 def test_observation_carries_the_loom_context(woven):

@@ -190,6 +190,7 @@ class KnotEnv(gym.Env):
         else:
             self.sim.reset()
         self.actions = ActionMap(self.actuators, self.cfg.action, self.dt)
+        self._place_neighbour(options or {})
         self._capture()
         self._knot = self._observe_knot()
         self._phi = potential(self._knot.knot_class, self._knot.wraps, False, self.cfg.task)
@@ -273,7 +274,31 @@ class KnotEnv(gym.Env):
         info["is_success"] = bool(success)
         if terminated or truncated:
             info["failure_reason"] = None if success else self._failure
+            if not unstable:
+                info["knot_shape"] = self.knot_shape()
         return self._emit(self._obs()), reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ the row: the knot beside
+    def knot_shape(self) -> np.ndarray:
+        """The yarn centre-line relative to this knot's pair ((n+1, 3), x from the pair's middle, z from the
+        fell): what the next knot of the row gets as ``options["neighbour_knot"]``."""
+        return self.sim.yarn_points() - np.array([0.0, 0.0, self.cfg.fell.z_top])
+
+    def _place_neighbour(self, options: dict):
+        """Lay the previous knot of the row (``options["neighbour_knot"]``, a :meth:`knot_shape`) on the pair
+        two pitches to the left; without it, the scene's neighbour-knot capsules (if any) are switched off."""
+        unknown = sorted(set(options) - {"neighbour_knot", "neighbour_rgba"})
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; allowed: neighbour_knot, neighbour_rgba")
+        shape = options.get("neighbour_knot")
+        if shape is not None and not self.cfg.fell.neighbour_knot:
+            raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
+        if not self.cfg.fell.neighbour_knot:
+            return
+        points = None
+        if shape is not None:
+            points = np.asarray(shape, dtype=float) + np.array([-2 * self.cfg.warp.pitch, 0.0, self.cfg.fell.z_top])
+        self.sim.place_neighbour_knot(points, options.get("neighbour_rgba"))
 
     # ------------------------------------------------------------------ internals
     def _capture(self):
@@ -358,6 +383,7 @@ class KnotEnv(gym.Env):
         if reason is not None:
             k = self._knot
             return PullResult(False, k.knot_class, k.knot_class, 0.0, not ok, k, reason, (), sim.time - t0)
+        sim.neighbour_knot_contacts(False)  # the pull test judges the knot on its warps alone
         res = pull_test(
             sim,
             task.pull_force,

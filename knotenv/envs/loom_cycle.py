@@ -42,16 +42,19 @@ loom time unless ``sim.count_pull_test`` is set, and reported separately.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from knotenv.config import KnotEnvConfig
+from knotenv.configtree import overrides_from
 from knotenv.loom.config import LoomConfig, make_loom_config
 from knotenv.loom.mechanisms import LoomMechanisms, MechanismFault
 from knotenv.loom.patterns import Pattern, cell_ok, load_pattern
-from knotenv.loom.yarn_colour import NO_PILE_RGBA, hex_to_rgba, paint_yarn
+from knotenv.loom.yarn_colour import NO_PILE_RGBA, hex_to_rgba, paint_yarn, yarn_rgba
 
 LOOM_MECHANISMS = ("heddle", "weft", "sley", "arm", "colour", "geneva", "knife", "cutter")
 CONTEXT_FIELDS = ("row", "column", "target_color")
@@ -92,6 +95,8 @@ class LoomCycleEnv(gym.Env):
         px = {"obs_mode": "state+pixels", "pixels": pixels} if with_pixels else {}
         if action_mode is not None:
             px["action_mode"] = action_mode  # the knot env's action mode
+        if self.lc.sim.neighbour_knots:
+            config = with_neighbour_knot(config)
         self.knot_env = gym.make(
             knot_env_id, randomize=randomize, fidelity=fidelity, config=config, render_mode=render_mode, **px
         )
@@ -201,8 +206,15 @@ class LoomCycleEnv(gym.Env):
         self._fault, self._fault_cause = str(e), e.cause
 
     def _reset_knot(self):
-        """Reset the knot env for the next knot and paint its yarn in the colour of the presented pile."""
-        obs_k, info_k = self.knot_env.reset(seed=self._knot_seed())
+        """Reset the knot env for the next knot and paint its yarn in the colour of the presented pile.
+
+        With ``sim.neighbour_knots`` the previous knot of the row, if it verified, stays beside it.
+        """
+        opts = None
+        if self._neighbour is not None:
+            shape, rgba = self._neighbour
+            opts = {"neighbour_knot": shape, "neighbour_rgba": rgba}
+        obs_k, info_k = self.knot_env.reset(seed=self._knot_seed(), options=opts)
         self._knot_steps = 0
         c = self._yarn_hex()
         paint_yarn(self.knot_task.sim.model, NO_PILE_RGBA if c is None else hex_to_rgba(c))
@@ -237,6 +249,7 @@ class LoomCycleEnv(gym.Env):
         self._yarn_color = -1
         self._new_phases: list = []
         self._knot_steps = 0
+        self._neighbour: tuple[np.ndarray, np.ndarray] | None = None  # the previous knot of the row, if verified
 
     @property
     def loom_time(self) -> float:
@@ -314,6 +327,9 @@ class LoomCycleEnv(gym.Env):
             "pile": dict(self._pile),  # handlings, Geneva slips and knife retries of its preparation
         }
         self.carpet[self.row][self.col] = cell
+        shape = info_k.get("knot_shape")
+        keep = self.lc.sim.neighbour_knots and cell["verified"] and shape is not None
+        self._neighbour = (np.asarray(shape), yarn_rgba(self.knot_task.sim.model)) if keep else None
         return cell
 
     def _advance(self, window: float = 0.0) -> bool:
@@ -338,6 +354,7 @@ class LoomCycleEnv(gym.Env):
         if r + 1 == self.pattern.rows:
             return False
         self.row, self.col = r + 1, 0
+        self._neighbour = None  # a new row starts at its first pair, with no knot beside it
         self._prepare_knot(new_row=True)
         return True
 
@@ -441,6 +458,18 @@ class LoomCycleEnv(gym.Env):
                 elif not cell_ok(c):
                     out[cell_failure(c)] += 1
         return dict(out)
+
+
+def with_neighbour_knot(config: Any) -> Any:
+    """The knot env config with ``fell.neighbour_knot`` on (for a dict, a YAML path, None or a KnotEnvConfig)."""
+    if isinstance(config, KnotEnvConfig):
+        return dataclasses.replace(config, fell=dataclasses.replace(config.fell, neighbour_knot=True))
+    over = dict(overrides_from(config, "config"))
+    if isinstance(over.get("env"), dict):
+        over["env"] = {**over["env"], "fell.neighbour_knot": True}
+    else:
+        over["fell.neighbour_knot"] = True
+    return over
 
 
 def cell_failure(c: dict) -> str:

@@ -172,6 +172,11 @@ class LoomSimConfig:
         doc="prepare the next knot's pile while the current knot is tied (after its grasp, the handler is free); "
         "False: one after the other",
     )
+    neighbour_knots: bool = F(
+        True,
+        doc="knots stay on the warps: each knot after the first of a row is tied beside the previous verified "
+        "knot, left in its final shape as static yarn (fell.neighbour_knot; docs/loom.md); False: every knot alone",
+    )
 
 
 @dataclass

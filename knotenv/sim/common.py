@@ -2,9 +2,11 @@
 
 Contact happens when ``(contype_a & conaffinity_b) or (contype_b & conaffinity_a)``.
 The bits below make exactly these pairs collide: yarn–yarn, yarn–warp,
-yarn–fell, yarn–finger tip, yarn–pusher and spreader–warp. Warps never touch the
-fell (they pass through the woven carpet) nor each other, and the finger links
-pass the warp sheet without contact (see docs/model.md).
+yarn–fell, yarn–finger tip, yarn–pusher and spreader–warp, and, where the scene
+has one, the neighbour knot with the yarn, finger tips, spreader and pusher.
+Warps never touch the fell (they pass through the woven carpet), the neighbour
+knot or each other, and the finger links pass the warp sheet without contact
+(see docs/model.md).
 """
 
 import mujoco
@@ -15,8 +17,9 @@ FELL = 4
 FINGER = 8
 SPREADER = 16
 PUSHER = 32
+KNOT = 64  # the previous knot of the row (knotenv/sim/neighbour_knot.py)
 
-YARN_AFFINITY = YARN | WARP | FELL | FINGER | PUSHER
+YARN_AFFINITY = YARN | WARP | FELL | FINGER | PUSHER | KNOT
 
 RGBA = {
     "warp": (0.93, 0.9, 0.82, 1.0),

@@ -7,7 +7,7 @@ mixed by ``solmix``. Max-combination would make every yarn contact as grippy as
 the grippiest partner, so the scene sets the mechanism deliberately:
 
 * every geom that touches the yarn (warps, fell and weft, finger pads, pusher
-  comb) has ``priority`` 1, so **its** friction is the friction of its contact
+  comb, the neighbour knot) has ``priority`` 1, so **its** friction is the friction of its contact
   with the yarn: ``warp.friction`` is the yarn–warp coefficient,
   ``fell.friction`` the yarn–fell one, ``weaver.friction`` the yarn–tool one;
 * yarn geoms have ``priority`` 0, so ``yarn.friction`` is used only where yarn
@@ -34,6 +34,8 @@ def _role(name: str) -> str | None:
         return "fell"
     if name.startswith("weaver/"):
         return "weaver"
+    if name.startswith("carpet/"):
+        return "carpet"
     return None
 
 
@@ -44,6 +46,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         "warp": cfg.warp.friction,
         "fell": cfg.fell.friction,
         "weaver": cfg.weaver.friction,
+        "carpet": cfg.yarn.friction,  # the neighbour knot is wool too
     }
     solref = [cfg.sim.contact_solref, 1.0]
     solimp = list(cfg.sim.contact_solimp)
@@ -52,7 +55,9 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
             continue
         role = _role(g.name)
         if role is None:
-            raise ValueError(f"colliding geom {g.name!r} has no contact role (prefix yarn/, loom/, fell/ or weaver/)")
+            raise ValueError(
+                f"colliding geom {g.name!r} has no contact role (prefix yarn/, loom/, fell/, weaver/ or carpet/)"
+            )
         g.friction = [mu[role], TORSION, ROLLING]
         g.priority = 0 if role == "yarn" else 1
         g.solref = solref

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import KnotEnvConfig
-from knotenv.sim import warps, weaver, yarn
+from knotenv.sim import neighbour_knot, warps, weaver, yarn
 from knotenv.sim.contacts import apply_contact_params
 
 # The pile handler (Fig. 6.17) holds the presented pile at its ends and middle until the
@@ -68,6 +68,10 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     center = np.array([0.0, cfg.weaver.present_y, z0]) + np.asarray(pose.yarn_offset)
     s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/", frame=s.worldbody.add_frame())
     s.attach(weaver.build_weaver(cfg.weaver, cfg.warp), prefix="weaver/", frame=s.worldbody.add_frame(pos=[0, 0, z0]))
+    if cfg.fell.neighbour_knot:
+        y = cfg.yarn
+        nk = neighbour_knot.build_neighbour_knot(y.segments, y.radius, y.length)
+        s.attach(nk, prefix=neighbour_knot.PREFIX, frame=s.worldbody.add_frame())
 
     n = cfg.yarn.segments
     for name, body, seg in GRASPS:

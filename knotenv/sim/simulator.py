@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import KnotEnvConfig
-from knotenv.sim import warps, weaver
+from knotenv.sim import neighbour_knot, warps, weaver
 from knotenv.sim.actuators import describe
 from knotenv.sim.posing import inverted_u, pose_yarn
 from knotenv.sim.scene import GRASPS, ScenePose, build_scene
@@ -78,6 +78,7 @@ class Simulator:
             )
         self._pile_eqs = {self.grasps["pile_0"][0], self.grasps["pile_1"][0]}
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
+        self.neighbour_geoms = neighbour_knot.geom_ids(m)
         self.jaw_open = cfg.weaver.jaw_travel
         self.unstable = False
         self.max_qacc = cfg.sim.max_qacc
@@ -118,6 +119,14 @@ class Simulator:
         self._present_pile()
         mujoco.mj_forward(m, d)
         self.unstable = False
+
+    def place_neighbour_knot(self, points: np.ndarray | None, rgba=None):
+        """The previous knot of the row as static yarn along ``points`` (world metres), or none (``None``)."""
+        neighbour_knot.place(self.model, self.data, points, rgba)
+        mujoco.mj_forward(self.model, self.data)
+
+    def neighbour_knot_contacts(self, on: bool):
+        neighbour_knot.set_contacts(self.model, on)
 
     def presented_points(self) -> np.ndarray:
         """Centre-line of the pile as the pile preparation system presents it (inverted U)."""
