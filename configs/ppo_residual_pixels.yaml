@@ -12,7 +12,7 @@ train:
   obs_mode: state+pixels
   randomize: 1
   fidelity: fast
-  total_timesteps: 160000
+  total_timesteps: 140000
   n_envs: 2
   vec_env: dummy          # one GL context per sub-env, in this process
   seed: 0
