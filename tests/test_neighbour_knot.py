@@ -89,6 +89,24 @@ def test_a_neighbour_laid_over_the_presented_yarn_is_touched_and_a_parked_one_is
     assert not _carpet_contacts(sim)
 
 
+def test_only_the_knot_body_collides_not_its_free_tails():
+    z = np.array([8.4, 6.9, 5.4, 3.9, 2.4, 1.8, 2.9, 1.3, 0.7, 4.2, 5.7, 7.2]) * 1e-3
+    pts = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    mask = nk.body_mask(pts, 4e-3)
+    # tails: from end 0 while the next point is above 4 mm; from end 1 while the inner point is
+    assert mask.tolist() == [False, False] + [True] * 7 + [False, False]
+    assert nk.body_mask(pts, 0.02).all() and not nk.body_mask(pts, 0.0).any()
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=ON)
+    u = env.unwrapped
+    shape = u.knot_shape() + [0.0, 0.0, 0.01]  # the presented pile's shape, raised out of the way
+    shape[3:, 2] = np.linspace(1e-3, 2e-3, len(shape) - 3)  # down on the fell but the first 3 points: a free tail
+    env.reset(seed=0, options={"neighbour_knot": shape})
+    ct = u.sim.model.geom_contype[u.sim.neighbour_geoms]
+    want = nk.body_mask(shape, u.cfg.task.seated_height)
+    assert not want[:2].any() and want.any()
+    assert np.array_equal(ct == nk.CONTYPE, want)
+
+
 def test_reset_options_are_checked():
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
     shape = env.unwrapped.knot_shape()

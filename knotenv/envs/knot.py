@@ -58,6 +58,7 @@ from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.pulltest import CLEARANCE, PullResult, pull_test, weaver_clearance
 from knotenv.knots.state import KnotState, knot_gap, observe_knot
+from knotenv.sim import neighbour_knot
 from knotenv.sim.actuators import Actuator, from_action, to_action
 from knotenv.sim.scene import GRASPS
 from knotenv.sim.simulator import Simulator
@@ -295,10 +296,14 @@ class KnotEnv(gym.Env):
             raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
         if not self.cfg.fell.neighbour_knot:
             return
-        points = None
+        points = collide = None
         if shape is not None:
             points = np.asarray(shape, dtype=float) + np.array([-2 * self.cfg.warp.pitch, 0.0, self.cfg.fell.z_top])
-        self.sim.place_neighbour_knot(points, options.get("neighbour_rgba"))
+            if points.ndim == 2 and points.shape[1:] == (3,):
+                collide = neighbour_knot.body_mask(
+                    points - [0.0, 0.0, self.cfg.fell.z_top], self.cfg.task.seated_height
+                )
+        self.sim.place_neighbour_knot(points, options.get("neighbour_rgba"), collide)
 
     # ------------------------------------------------------------------ internals
     def _capture(self):

@@ -8,6 +8,12 @@ yarn (wool on wool: ``yarn.friction``) and the finger tips, spreader jaws and co
 it; it does not touch the warps it is wrapped around (they carry it in reality, and a static copy of a
 shape that was wrapped around slightly different warps would otherwise be pressed into them).
 
+Only the knot's body collides: its free tails (each end's run above ``task.seated_height``, which a
+verified knot's collar and wraps lie below) are flexible wool that tools and yarn push aside, and as
+rigid capsules they would be posts standing in the weaver's way (a first version with colliding tails
+made the third knot of a row go unstable when the weaver moved clear through its neighbour's tails).
+They are drawn, without contacts.
+
 The capsules exist only with ``fell.neighbour_knot`` (the loom env turns it on). Without a shape at
 reset they are switched off (no contact, not drawn), so the first knot of a row is tied alone.
 """
@@ -48,18 +54,41 @@ def geom_ids(model: mujoco.MjModel) -> np.ndarray:
     return np.array(ids, dtype=int)
 
 
-def place(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray | None, rgba=None) -> None:
+def body_mask(points: np.ndarray, top: float) -> np.ndarray:
+    """Which segments are the knot's body: all but each free tail's run above height ``top``.
+
+    Walking in from each end, a segment belongs to the tail while its inner point is above ``top``.
+    """
+    z = np.asarray(points)[:, 2]
+    n = len(z) - 1
+    mask = np.ones(n, dtype=bool)
+    i = 0
+    while i < n and z[i + 1] > top:
+        mask[i] = False
+        i += 1
+    j = n - 1
+    while j >= 0 and z[j] > top:
+        mask[j] = False
+        j -= 1
+    return mask
+
+
+def place(
+    model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray | None, rgba=None, collide: np.ndarray | None = None
+) -> None:
     """Lay the capsules along ``points`` ((n+1, 3) world metres, the yarn centre-line), or park them off.
 
-    Each capsule keeps the scene's segment length and is centred on its chord, so a shape whose chords
-    differ from it (a knot of another yarn length) is drawn with slightly overlapping or gapped joints.
+    ``collide`` (one bool per segment, default all) says which capsules take part in contacts; the others
+    are only drawn. Each capsule keeps the scene's segment length and is centred on its chord, so a shape
+    whose chords differ from it (a knot of another yarn length) is drawn with slightly overlapping or
+    gapped joints.
     """
     ids = geom_ids(model)
     if len(ids) == 0:
         raise ValueError("this scene has no neighbour knot; build it with fell.neighbour_knot=True")
     mocap = model.body_mocapid[model.geom_bodyid[ids]]
     if points is None:
-        set_contacts(model, False)
+        set_contacts(model, np.zeros(len(ids), dtype=bool))
         model.geom_rgba[ids, 3] = 0.0
         data.mocap_pos[mocap] = PARKED
         data.mocap_quat[mocap] = [1.0, 0.0, 0.0, 0.0]
@@ -74,15 +103,19 @@ def place(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray | None,
     data.mocap_pos[mocap] = (p[1:] + p[:-1]) / 2
     for k, d in zip(mocap, seg / length[:, None], strict=True):
         mujoco.mju_quatZ2Vec(data.mocap_quat[k], d)
-    set_contacts(model, True)
+    mask = np.ones(len(ids), dtype=bool) if collide is None else np.asarray(collide, dtype=bool)
+    if mask.shape != (len(ids),):
+        raise ValueError(f"collide must give one bool per segment ({len(ids)}), got shape {mask.shape}")
+    set_contacts(model, mask)
     model.geom_rgba[ids] = RGBA["yarn"] if rgba is None else rgba
 
 
-def set_contacts(model: mujoco.MjModel, on: bool) -> None:
-    """Switch the neighbour knot's contacts on or off (off for the pull test: only warps may touch)."""
+def set_contacts(model: mujoco.MjModel, mask: np.ndarray) -> None:
+    """Contacts on for the capsules where ``mask`` is true, off elsewhere (all off for the pull test)."""
     ids = geom_ids(model)
-    model.geom_contype[ids] = CONTYPE if on else 0
-    model.geom_conaffinity[ids] = CONAFFINITY if on else 0
+    mask = np.asarray(mask, dtype=bool)
+    model.geom_contype[ids] = np.where(mask, CONTYPE, 0)
+    model.geom_conaffinity[ids] = np.where(mask, CONAFFINITY, 0)
 
 
-__all__ = ["PREFIX", "build_neighbour_knot", "geom_ids", "place", "set_contacts"]
+__all__ = ["PREFIX", "body_mask", "build_neighbour_knot", "geom_ids", "place", "set_contacts"]

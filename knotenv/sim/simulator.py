@@ -79,6 +79,7 @@ class Simulator:
         self._pile_eqs = {self.grasps["pile_0"][0], self.grasps["pile_1"][0]}
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
         self.neighbour_geoms = neighbour_knot.geom_ids(m)
+        self._neighbour_collide = np.zeros(len(self.neighbour_geoms), bool)
         self.jaw_open = cfg.weaver.jaw_travel
         self.unstable = False
         self.max_qacc = cfg.sim.max_qacc
@@ -120,13 +121,20 @@ class Simulator:
         mujoco.mj_forward(m, d)
         self.unstable = False
 
-    def place_neighbour_knot(self, points: np.ndarray | None, rgba=None):
-        """The previous knot of the row as static yarn along ``points`` (world metres), or none (``None``)."""
-        neighbour_knot.place(self.model, self.data, points, rgba)
+    def place_neighbour_knot(self, points: np.ndarray | None, rgba=None, collide: np.ndarray | None = None):
+        """The previous knot of the row as static yarn along ``points`` (world metres), or none (``None``);
+        ``collide``: which of its segments take part in contacts (default all)."""
+        neighbour_knot.place(self.model, self.data, points, rgba, collide)
+        n = len(self.neighbour_geoms)
+        self._neighbour_collide = (
+            np.zeros(n, bool) if points is None else (np.ones(n, bool) if collide is None else collide)
+        )
         mujoco.mj_forward(self.model, self.data)
 
     def neighbour_knot_contacts(self, on: bool):
-        neighbour_knot.set_contacts(self.model, on)
+        """Switch the placed neighbour knot's contacts off (``False``) or back to how it was placed."""
+        if len(self.neighbour_geoms):
+            neighbour_knot.set_contacts(self.model, self._neighbour_collide & on)
 
     def presented_points(self) -> np.ndarray:
         """Centre-line of the pile as the pile preparation system presents it (inverted U)."""
