@@ -2,7 +2,8 @@
 # correcting the scripted symmetric knot at randomize=1 (appearance randomization on: yarn/warp colours,
 # lighting, camera jitter). The scripted base acts on the state part; the learned policy sees both.
 #   MUJOCO_GL=egl python train.py --config configs/ppo_residual_pixels.yaml
-# Budget: <= 2 h on 2 CPU cores, training and final evaluation together (docs/pixels.md has the measured run).
+# Budget: <= 2 h on 2 CPU cores, training and final evaluation together: one run took 52 min 26 s (45 min
+# training at 51.6 env steps/s, 6 min evaluation); its result is in docs/pixels.md.
 # The final evaluation runs on 2 Ray workers of a local runtime (final_eval.workers; the .[ray] extra):
 # the same harness and per-episode results as in-process, in half the wall time.
 train:
