@@ -13,7 +13,7 @@ train:
   fidelity: fast
   total_timesteps: 80000
   n_envs: 2
-  vec_env: dummy        # as fast as subproc on 2 shared cores, less overhead (docs/training.md)
+  vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
   seed: 0
 residual:
   base: scripted-symmetric

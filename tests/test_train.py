@@ -273,3 +273,26 @@ def test_other_algorithms_train_and_save(tmp_path, name):
     assert cls.load(run / "model.zip", device="cpu").num_timesteps == 64
     meta = json.loads((run / "policy_meta.json").read_text())
     assert (meta["residual"] is None) == (name == "ppo_full.yaml")
+
+
+def test_subproc_vec_env_gives_the_dummy_trajectories():
+    """configs/default.yaml steps its envs in subprocesses: the same seeded envs as DummyVecEnv, step for step."""
+    from knotenv.training.envs import make_vec_env
+
+    cfg = resolve(CONFIGS / "default.yaml", {"env.task.time_limit": 0.5})
+    assert cfg.train.vec_env == "subproc"
+    dummy = make_vec_env(cfg, 2, "fast", 1, seed=3, vec_env="dummy")
+    sub = make_vec_env(cfg, 2, "fast", 1, seed=3, vec_env="subproc")
+    try:
+        np.testing.assert_array_equal(dummy.reset(), sub.reset())
+        rng = np.random.default_rng(0)
+        for _ in range(60):  # 50-step episodes: the auto-reset is covered too
+            a = rng.uniform(-0.2, 0.2, size=(2, 12)).astype(np.float32)
+            (o1, r1, d1, _), (o2, r2, d2, _) = dummy.step(a), sub.step(a)
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(d1, d2)
+            # DummyVecEnv keeps rewards in float32, SubprocVecEnv stacks the envs' floats as float64
+            np.testing.assert_array_equal(r1.astype(np.float32), r2.astype(np.float32))
+    finally:
+        dummy.close()
+        sub.close()
