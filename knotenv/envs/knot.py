@@ -296,13 +296,8 @@ class KnotEnv(gym.Env):
             raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
         if not self.cfg.fell.neighbour_knot:
             return
-        points = collide = None
-        if shape is not None:
-            points = np.asarray(shape, dtype=float) + np.array([-2 * self.cfg.warp.pitch, 0.0, self.cfg.fell.z_top])
-            if points.ndim == 2 and points.shape[1:] == (3,):
-                collide = neighbour_knot.body_mask(
-                    points - [0.0, 0.0, self.cfg.fell.z_top], self.cfg.task.seated_height
-                )
+        c = self.cfg
+        points, collide = neighbour_knot.beside(shape, c.warp.pitch, c.fell.z_top, c.task.seated_height)
         self.sim.place_neighbour_knot(points, options.get("neighbour_rgba"), collide)
 
     # ------------------------------------------------------------------ internals

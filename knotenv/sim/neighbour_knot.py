@@ -73,6 +73,19 @@ def body_mask(points: np.ndarray, top: float) -> np.ndarray:
     return mask
 
 
+def beside(shape, pitch: float, fell_z: float, tail_top: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """World points and collide mask for a knot ``shape`` (pair frame, z from the fell) two pitches left.
+
+    ``None`` gives ``(None, None)`` (no neighbour); a malformed shape is passed on for :func:`place` to refuse.
+    """
+    if shape is None:
+        return None, None
+    rel = np.asarray(shape, dtype=float)
+    points = rel + np.array([-2 * pitch, 0.0, fell_z])
+    ok = rel.ndim == 2 and rel.shape[1:] == (3,)
+    return points, body_mask(rel, tail_top) if ok else None
+
+
 def place(
     model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray | None, rgba=None, collide: np.ndarray | None = None
 ) -> None:
@@ -118,4 +131,4 @@ def set_contacts(model: mujoco.MjModel, mask: np.ndarray) -> None:
     model.geom_conaffinity[ids] = np.where(mask, CONAFFINITY, 0)
 
 
-__all__ = ["PREFIX", "body_mask", "build_neighbour_knot", "geom_ids", "place", "set_contacts"]
+__all__ = ["PREFIX", "beside", "body_mask", "build_neighbour_knot", "geom_ids", "place", "set_contacts"]
