@@ -136,6 +136,14 @@ class WeaverConfig:
     pile_z: float = F(16.9e-3, 2e-3, 0.04, "height of the pile-end gripper jaws above the fell")
     pile_kp: float = F(200.0, 1.0, 1e5, "pile-end gripper slide gain, N/m")
     grip_capture: float = F(1.5e-3, 2e-4, 5e-3, "max tip–yarn distance at which a closing grip catches")
+    handler_hold: float = F(
+        1.0,
+        0.0,
+        100.0,
+        "pile handler's hold on each yarn point, N (0: it never lets go): a clamp whose pull exceeds it lets that "
+        "point go. Design assumption (the thesis gives no clamp force); the scripted knot loads it with <= 0.3 N "
+        "(standard, level 0 seed 0 and level 2 seeds 1-6), random actions with up to 1.8 N before a blow-up",
+    )
     pile_jaw_half_width: float = F(2.6e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in x")
     pile_jaw_half_height: float = F(2.5e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in z")
     grip_solref: float = F(0.004, 0.001, 0.1, "crutch: grip constraint time constant (softer than contact)")

@@ -11,11 +11,12 @@ Action types (one seeded stream per episode):
   absolute mode, zero speed in delta mode).
 
 Per cell (fidelity, level, mode, action type) the JSON reports the episodes, the episodes that end unstable
-(``info["unstable"]``) with their rate and 95 % Wilson interval, the steps at which they went unstable,
-crashes (an exception out of ``reset``/``step``; the env is rebuilt), non-finite values (steps whose
-observation, reward or reward terms are not finite, or whose simulator state is not finite while the env
-calls it stable), the largest contact penetration (``-min contact.dist`` at the end of each env step, with
-the geom pair) and the largest yarn speed (fastest yarn body, m/s), both over the steps the env calls stable.
+(``info["unstable"]``) with their rate and 95 % Wilson interval, the steps at which they went unstable, the episode
+seeds that went unstable (to replay them), crashes (an exception out of ``reset``/``step``; the env is rebuilt),
+non-finite values (steps whose observation, reward or reward terms are not finite, or whose simulator state is not
+finite while the env calls it stable), the largest contact penetration (``-min contact.dist`` at the end of each
+env step, with the geom pair) and the largest yarn speed (fastest yarn body, m/s), both over the steps the env
+calls stable.
 
 ``--steps`` is the total env-step budget, shared evenly by the cells; ``--episodes`` caps the episodes per
 cell; each cell plays whole episodes until one of the two is reached. Every episode goes through
@@ -159,7 +160,7 @@ def soak_cell(
     policy = SoakPolicy(env, action, seed)
     n = n_steps = unstable = crashes = nonfinite = 0
     pen, pair, speed = 0.0, None, 0.0
-    unstable_at, crash_msgs, reasons, cut = [], [], Counter(), 0
+    unstable_at, unstable_seeds, crash_msgs, reasons, cut = [], [], [], Counter(), 0
     while (episodes is None or n < episodes) and (steps is None or n_steps < steps):
         probe = Probe()
         try:
@@ -181,6 +182,7 @@ def soak_cell(
             if ep.info.get("unstable"):
                 unstable += 1
                 unstable_at.append(probe.unstable_step)
+                unstable_seeds.append(seed + n - 1)
             reasons[str(ep.info.get("failure_reason"))] += 1
             cut += ep.stopped
     env.close()
@@ -196,6 +198,7 @@ def soak_cell(
         "unstable_rate": unstable / n,
         "unstable_ci95": [lo, hi],
         "unstable_at_step": unstable_at,
+        "unstable_seeds": unstable_seeds,
         "unstable_in_first_2_steps": sum(s is not None and s <= 2 for s in unstable_at),
         "crashes": crashes,
         "crash_messages": crash_msgs,

@@ -60,3 +60,21 @@ def test_instability_is_detected_not_raised():
     assert not sim.step()  # stays refused until reset
     sim.reset()
     assert not sim.unstable and sim.step()
+
+
+def _pull_end0(hold: float, force: float, steps: int = 5) -> bool:
+    """Pull yarn end 0 with ``force`` N in -y while the handler holds it; is the handler still holding?"""
+    cfg = make_config({"weaver.handler_hold": hold}, fidelity="fast")
+    sim = Simulator(cfg)
+    sim.set_ctrl(sim.ctrl_default)
+    body = sim.model.site_bodyid[sim.model.site("yarn/end0").id]
+    sim.data.xfrc_applied[body, 1] = -force
+    for _ in range(steps):
+        sim.step()
+    return bool(sim.data.eq_active[sim.handlers["0"]])
+
+
+def test_the_pile_handler_lets_go_when_pulled_harder_than_its_hold():
+    assert not _pull_end0(hold=1.0, force=2.0)  # a finite clamp: the end slips out
+    assert _pull_end0(hold=1.0, force=0.5)  # under its hold it keeps the end
+    assert _pull_end0(hold=0.0, force=2.0)  # 0: it never lets go

@@ -112,3 +112,18 @@ def test_phi_tracker_matches_the_progress_terms():
     run_episode(env, load_policy("scripted-symmetric", env), seed=0, hooks=[hook], max_steps=120)
     assert len(hook.phis) == 120 and max(hook.phis) > 0.5  # the scripted plan winds the yarn
     assert np.isclose(hook.progress, hook.phis[-1] - hook.phi0, atol=1e-9)
+
+
+class Explode:
+    """Fault injection: after the first step, give the yarn an absurd velocity; the next step goes unstable."""
+
+    def on_step(self, env, obs, action, reward, info, policy):
+        u = knot_task(env)
+        if u.sim.time < 1.5 * u.dt:
+            u.sim.data.qvel[:] = 1e9
+
+
+def test_unstable_episodes_are_counted_with_their_seeds():
+    c = soak.soak_cell(ENV, "fast", 0, "delta", "walk", 2, None, seed=7, extra_hooks=[Explode()], max_steps=4)
+    assert c["unstable"] == 2 and c["unstable_seeds"] == [7, 8] and c["unstable_at_step"] == [2, 2]
+    assert cell([])["unstable_seeds"] == []

@@ -10,7 +10,8 @@ import pytest
 from knotenv.config import WeaverConfig, make_config
 from knotenv.sim.simulator import Simulator
 
-RUNTIME_ONLY = {"grip_capture", "pile_jaw_half_height"}  # tested below through Simulator._in_jaw
+RUNTIME_ONLY = {"grip_capture", "pile_jaw_half_height", "handler_hold"}  # tested below through Simulator._in_jaw;
+# handler_hold acts only under load: tests/test_sim.py::test_the_pile_handler_lets_go_when_pulled_harder_than_its_hold
 MODEL_ARRAYS = [
     "body_pos", "body_mass", "body_inertia", "body_gravcomp", "geom_size", "geom_pos", "geom_friction",
     "jnt_range", "dof_damping", "dof_armature", "actuator_gainprm", "actuator_biasprm", "actuator_ctrlrange",

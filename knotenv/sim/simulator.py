@@ -217,6 +217,7 @@ class Simulator:
                 del yb
         # Hand-over: the pile handler lets go of an end once a knotting gripper holds it.
         ga = d.eq_active
+        self._release_overloaded_handlers()
         gl, gr = self.grasps["grasp_l"][0], self.grasps["grasp_r"][0]
         if ga[gl]:
             ga[self.handlers["0"]] = 0
@@ -225,6 +226,23 @@ class Simulator:
         # It keeps the middle (the future collar) in place until the pile-end gripper holds both tails.
         if ga[self.grasps["pile_0"][0]] and ga[self.grasps["pile_1"][0]]:
             ga[self.handlers["mid"]] = 0
+
+    def _release_overloaded_handlers(self):
+        """A handler clamp pulled harder than ``weaver.handler_hold`` lets its yarn point go (a finite clamp).
+
+        Read from the constraint forces of the last physics step, once per env step.
+        """
+        hold = self.cfg.weaver.handler_hold
+        d = self.data
+        if hold <= 0.0 or d.nefc == 0:
+            return
+        sel = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        ids, f = d.efc_id[: d.nefc][sel], d.efc_force[: d.nefc][sel]
+        for eq in self.handlers.values():
+            if d.eq_active[eq]:
+                rows = f[ids == eq]
+                if len(rows) and float(np.linalg.norm(rows)) > hold:
+                    d.eq_active[eq] = 0
 
     def _in_jaw(self, eq_id: int, delta: np.ndarray, cap: float) -> bool:
         """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
