@@ -103,6 +103,12 @@ class FellConfig:
         doc="reserve static capsules for the previous knot of the row, two pitches to the left, placed at reset "
         "from options['neighbour_knot'] (LoomCycle turns this on; knotenv/sim/neighbour_knot.py)",
     )
+    neighbour_knot_radius: float = F(
+        0.5e-3,
+        0.1e-3,
+        2e-3,
+        "radius of the neighbour knot's yarn, m (the pile yarn's own 0.5 mm by default: uncompressed)",
+    )
 
 
 @dataclass

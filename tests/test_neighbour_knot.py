@@ -42,6 +42,9 @@ def test_only_a_scene_built_for_it_has_a_neighbour_knot():
     assert len(sim.neighbour_geoms) == sim.cfg.yarn.segments
     with pytest.raises(ValueError, match="fell.neighbour_knot"):
         nk.place(Simulator(make_config(fidelity="fast")).model, sim.data, None)
+    assert np.allclose(sim.model.geom_size[sim.neighbour_geoms, 0], sim.cfg.yarn.radius)
+    thin = _sim(**{"fell.neighbour_knot_radius": 0.3e-3})
+    assert np.allclose(thin.model.geom_size[thin.neighbour_geoms, 0], 0.3e-3)
 
 
 def test_placed_capsules_lie_on_the_chords_of_the_shape_and_none_parks_them():
