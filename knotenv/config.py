@@ -109,6 +109,16 @@ class FellConfig:
         2e-3,
         "radius of the neighbour knot's yarn, m (the pile yarn's own 0.5 mm by default: uncompressed)",
     )
+    neighbour_knot_solref: float = F(
+        0.002,
+        1e-4,
+        0.1,
+        "contact time constant of the new yarn on the neighbour knot, s (default: sim.contact_solref's stiff 2 ms)",
+    )
+    neighbour_knot_solimp: tuple = F(
+        (0.99, 0.9999, 1e-4, 0.5, 2.0),
+        doc="contact impedance of the new yarn on the neighbour knot (default: sim.contact_solimp's stiff values)",
+    )
 
 
 @dataclass
@@ -322,8 +332,12 @@ def validate(cfg: KnotEnvConfig) -> KnotEnvConfig:
             f"yarn.segments={y.segments} too many for yarn.length={y.length}: segment length must be "
             f">= 1.5*yarn.radius; allowed [8, {int(y.length / (1.5 * y.radius))}]"
         )
-    if len(cfg.sim.contact_solimp) != 5:
-        raise ConfigError("sim.contact_solimp must have 5 numbers")
+    for name, imp in (
+        ("sim.contact_solimp", cfg.sim.contact_solimp),
+        ("fell.neighbour_knot_solimp", cfg.fell.neighbour_knot_solimp),
+    ):
+        if len(imp) != 5:
+            raise ConfigError(f"{name} must have 5 numbers")
     return cfg
 
 

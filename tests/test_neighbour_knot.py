@@ -45,6 +45,11 @@ def test_only_a_scene_built_for_it_has_a_neighbour_knot():
     assert np.allclose(sim.model.geom_size[sim.neighbour_geoms, 0], sim.cfg.yarn.radius)
     thin = _sim(**{"fell.neighbour_knot_radius": 0.3e-3})
     assert np.allclose(thin.model.geom_size[thin.neighbour_geoms, 0], 0.3e-3)
+    soft = _sim(**{"fell.neighbour_knot_solref": 0.01, "fell.neighbour_knot_solimp": (0.3, 0.9, 6e-4, 0.5, 2.0)})
+    g, m = soft.neighbour_geoms, soft.model
+    assert np.allclose(m.geom_solref[g], [0.01, 1.0]) and np.allclose(m.geom_solimp[g, :3], [0.3, 0.9, 6e-4])
+    assert np.allclose(m.geom_solref[soft.yarn_geoms, 0], soft.cfg.sim.contact_solref)  # the rest stays stiff
+    assert np.all(m.geom_priority[g] > m.geom_priority[soft.yarn_geoms])  # its values rule yarn contacts
 
 
 def test_placed_capsules_lie_on_the_chords_of_the_shape_and_none_parks_them():

@@ -60,6 +60,8 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
             )
         g.friction = [mu[role], TORSION, ROLLING]
         g.priority = 0 if role == "yarn" else 1
-        g.solref = solref
-        g.solimp = solimp
+        if role == "carpet":  # the neighbour knot: its own (priority-1) contact softness
+            g.solref, g.solimp = [cfg.fell.neighbour_knot_solref, 1.0], list(cfg.fell.neighbour_knot_solimp)
+        else:
+            g.solref, g.solimp = solref, solimp
         g.solmix = 1.0
