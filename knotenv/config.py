@@ -110,14 +110,17 @@ class FellConfig:
         "radius of the neighbour knot's yarn, m (the pile yarn's own 0.5 mm by default: uncompressed)",
     )
     neighbour_knot_solref: float = F(
-        0.002,
+        0.01,
         1e-4,
         0.1,
-        "contact time constant of the new yarn on the neighbour knot, s (default: sim.contact_solref's stiff 2 ms)",
+        "contact time constant of the yarn on the neighbour knot, s: softer than the scene's 2 ms so the two "
+        "wool yarns can flatten where they share the gap between pairs (docs/loom.md)",
     )
     neighbour_knot_solimp: tuple = F(
-        (0.99, 0.9999, 1e-4, 0.5, 2.0),
-        doc="contact impedance of the new yarn on the neighbour knot (default: sim.contact_solimp's stiff values)",
+        (0.3, 0.9, 0.6e-3, 0.5, 2.0),
+        doc="contact impedance of the yarn on the neighbour knot: compliant wool on wool, stiffening over 0.6 mm. "
+        "Measured: the new yarn presses 0.46-0.83 mm into it at 19-63 mN (standard, L1 seeds 4, 5); with the "
+        "scene's stiff values the 4 x 8 star at L1 verified 22/32 knots, with these 27/32 (docs/loom.md)",
     )
 
 
