@@ -17,13 +17,17 @@ train:
   fidelity: fast
   total_timesteps: 2000000
   n_envs: 2
-  vec_env: dummy
+  vec_env: subproc
   seed: 0
 env:
   action:
     mode: delta
   task:
     learning_obs: true
+    # In delta mode the action is a drive speed. At the default 0.01, the action penalty taught a 375 k-step
+    # run to hold still: its mean final phi rose from 0.27 at reset to 0.92 at 65 k steps, then fell back to
+    # 0.27 (docs/action-modes.md). At 0.001 it costs about 0.1 per episode, against up to 1.7 of progress.
+    w_action: 0.001
 normalize:
   obs: true
   reward: true
