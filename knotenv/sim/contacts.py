@@ -13,7 +13,10 @@ the grippiest partner, so the scene sets the mechanism deliberately:
 * yarn geoms have ``priority`` 0, so ``yarn.friction`` is used only where yarn
   touches yarn (both sides equal);
 * all of these geoms carry the stiff contact crutch ``sim.contact_solref`` and
-  ``sim.contact_solimp`` (identical on both sides, so no mixing happens).
+  ``sim.contact_solimp`` (identical on both sides, so no mixing happens), except the
+  neighbour knot (loom only), whose compliant ``fell.neighbour_knot_solref``/``solimp``
+  rule its contacts with the yarn (its priority is higher) and are mixed 1:1 with the
+  tools' (equal priority).
 """
 
 from __future__ import annotations
