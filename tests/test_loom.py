@@ -103,6 +103,40 @@ def test_arm_travels_to_each_pair():
     assert m.geo.pair_x(1) - m.geo.pair_x(0) == pytest.approx(2 * PITCH)
 
 
+def test_the_fell_rises_one_row_height_per_woven_row_and_the_mechanisms_follow():
+    m = _mech(knots=2)
+    h = m.lc.loom.row_height
+    assert h > 0
+    for row in range(3):
+        m.row_weaving()
+        fell = row * h  # the wefts of this row are beaten onto the knots of the rows below
+        assert m.fell_z == pytest.approx(fell)
+        assert m.q("sley/weft") - fell - m.lc.sley.weft_radius <= m.lc.sley.tolerance  # the weft lies on the fell
+        m.arm_to_pair(row % 2)
+        assert m.q("arm/z") == pytest.approx(fell, abs=m.lc.arm.tolerance)  # the weaver works at the fell
+        z = m.data.site_xpos[m.model.site("warp/w0_fell").id, 2]
+        assert z == pytest.approx(fell)  # the warps leave the carpet at the fell
+    m.reset()
+    assert m.fell_z == 0.0 and m.rows_woven == 0
+    flat = _mech(make_loom_config({"loom.row_height": 0.0}), knots=2)
+    for _ in range(2):
+        flat.row_weaving()
+    assert flat.fell_z == 0.0
+
+
+def test_per_warp_tensions_set_the_warp_loads():
+    m = _mech(knots=2)
+    n = m.geo.n_warps
+    x = m.geo.warp_x + np.linspace(-1e-4, 1e-4, n)
+    m.set_warps(x, np.full(n, 2 * TENSION))
+    m.reset()
+    m.shed(+1, "open")
+    assert m.loads["heddle_force_per_warp"] == pytest.approx(2 * 2 * TENSION * math.cos(math.radians(86)), rel=0.05)
+    assert m.geo.pair_x(0) == pytest.approx((x[2] + x[3]) / 2)
+    with pytest.raises(ValueError, match="warp positions"):
+        m.set_warps(x[:-1], np.full(n, TENSION))
+
+
 def test_phase_time_comes_from_the_simulated_motion():
     m = _mech()
     t = m.weft_pass("p")

@@ -36,6 +36,11 @@ Episode: terminates on verified success (the env runs the pull test itself once
 every gripper has let go and the target knot is seated and still) or on an
 unrecoverable failure; truncates at ``task.time_limit`` or on instability
 (``info["unstable"]``).
+
+Reset options (``RESET_OPTIONS``), all optional, used by the loom env: ``neighbour_knot`` (the previous
+knot of the row, a :meth:`KnotEnv.knot_shape`; needs ``fell.neighbour_knot``) with ``neighbour_rgba``,
+and ``warps``, the loom's warps around this pair (:class:`knotenv.envs.warp_sheet.WarpWindow`), which
+replace the episode's own draw of the pitch, the warp offsets and the tensions.
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import ACTION_MODES, KnotEnvConfig, make_config
-from knotenv.envs import learn_obs
+from knotenv.envs import learn_obs, warp_sheet
 from knotenv.envs import pixels as pixel_hook
 from knotenv.envs import randomize as rnd
 from knotenv.envs.actions import ActionMap
@@ -67,6 +72,9 @@ SETTLE_TIME = 0.06  # s the released, seated knot must stay so before the pull t
 KNOT_RADIUS = 2.5e-3  # m: yarn within this xy distance of a target warp belongs to the knot
 DROP_DISTANCE = 0.03  # m: a yarn point this far from the knot site means the yarn is lost
 LOOSE_TIME = 0.3  # s a yarn may lie released and unknotted before the episode fails
+# reset(options=...): the previous knot of the row and its colour (the loom's neighbour knot), and the loom's
+# warps at this pair (a knotenv.envs.warp_sheet.WarpWindow: pitch, per-warp offsets and tensions)
+RESET_OPTIONS = ("neighbour_knot", "neighbour_rgba", "warps")
 
 
 def knot_task(env) -> KnotEnv:
@@ -183,7 +191,17 @@ class KnotEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        opts = options or {}
+        unknown = sorted(set(opts) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; allowed: {', '.join(RESET_OPTIONS)}")
+        if opts.get("neighbour_knot") is not None and not self.base_cfg.fell.neighbour_knot:
+            raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
         cfg, pose = rnd.sample(self.base_cfg, self.randomize, self.np_random)
+        window = opts.get("warps")
+        if window is not None:  # the loom's warps at this pair replace the env's own pitch, offsets, tensions
+            window = warp_sheet.as_window(window)
+            cfg, pose = warp_sheet.apply_window(cfg, pose, window)
         if self.randomize or self.sim.unstable or cfg is not self.cfg:
             self.cfg = cfg
             self.sim = Simulator(cfg, pose)
@@ -191,7 +209,8 @@ class KnotEnv(gym.Env):
         else:
             self.sim.reset()
         self.actions = ActionMap(self.actuators, self.cfg.action, self.dt)
-        self._place_neighbour(options or {})
+        left = -2.0 * self.cfg.warp.pitch if window is None else window.left_pair_x
+        self._place_neighbour(opts.get("neighbour_knot"), opts.get("neighbour_rgba"), left)
         self._capture()
         self._knot = self._observe_knot()
         self._phi = potential(self._knot.knot_class, self._knot.wraps, False, self.cfg.task)
@@ -285,20 +304,14 @@ class KnotEnv(gym.Env):
         fell): what the next knot of the row gets as ``options["neighbour_knot"]``."""
         return self.sim.yarn_points() - np.array([0.0, 0.0, self.cfg.fell.z_top])
 
-    def _place_neighbour(self, options: dict):
-        """Lay the previous knot of the row (``options["neighbour_knot"]``, a :meth:`knot_shape`) on the pair
-        two pitches to the left; without it, the scene's neighbour-knot capsules (if any) are switched off."""
-        unknown = sorted(set(options) - {"neighbour_knot", "neighbour_rgba"})
-        if unknown:
-            raise ValueError(f"unknown reset options {unknown}; allowed: neighbour_knot, neighbour_rgba")
-        shape = options.get("neighbour_knot")
-        if shape is not None and not self.cfg.fell.neighbour_knot:
-            raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
+    def _place_neighbour(self, shape, rgba, pair_x: float):
+        """Lay the previous knot of the row (``shape``, a :meth:`knot_shape`) on the pair to the left, whose
+        middle is at ``pair_x``; without it, the scene's neighbour-knot capsules (if any) are switched off."""
         if not self.cfg.fell.neighbour_knot:
             return
         c = self.cfg
-        points, collide = neighbour_knot.beside(shape, c.warp.pitch, c.fell.z_top, c.task.seated_height)
-        self.sim.place_neighbour_knot(points, options.get("neighbour_rgba"), collide)
+        points, collide = neighbour_knot.beside(shape, pair_x, c.fell.z_top, c.task.seated_height)
+        self.sim.place_neighbour_knot(points, rgba, collide)
 
     # ------------------------------------------------------------------ internals
     def _capture(self):
@@ -474,6 +487,7 @@ class KnotEnv(gym.Env):
             "knot_time": knot_time,
             "pull_time": None if self._pull is None else float(self._pull.duration),
             "pull_reason": None if self._pull is None else self._pull.reason,
+            "warp_pitch": float(self.cfg.warp.pitch),
             "warp_tension": self._snap["tensions"][list(self.sim.target_warps)].tolist() if not unstable else [],
         }
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from knotenv.config import KnotEnvConfig
 from knotenv.configtree import overrides_from
+from knotenv.envs.warp_sheet import WarpSheet
 from knotenv.loom.config import LoomConfig, make_loom_config
 from knotenv.loom.mechanisms import LoomMechanisms, MechanismFault
 from knotenv.loom.patterns import Pattern, cell_ok, load_pattern
@@ -105,6 +106,15 @@ class LoomCycleEnv(gym.Env):
         self.mech = LoomMechanisms(
             self.lc, self.pattern.knots, kcfg.warp.pitch, kcfg.warp.tension, self.lc.pattern.palette_size
         )
+        self.randomize = randomize
+        self._warp_base = (kcfg.warp.pitch, kcfg.warp.tension)
+        self._n_neighbours = kcfg.warp.n_neighbours
+        if self._n_neighbours > lf.selvedge_warps:
+            raise ValueError(
+                f"the knot env's warp.n_neighbours={self._n_neighbours} needs at least as many selvedge warps; "
+                f"loom.selvedge_warps={lf.selvedge_warps} (allowed warp.n_neighbours <= {lf.selvedge_warps})"
+            )
+        self.sheet = WarpSheet.nominal(self.mech.geo.n_warps, *self._warp_base)
         self.action_space = self.knot_env.action_space
         knot_space = self.knot_env.observation_space
         n_knot = int(np.prod((knot_space["state"] if with_pixels else knot_space).shape))
@@ -140,7 +150,12 @@ class LoomCycleEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._init_state()
-        self.mech.reset(self.np_random.spawn(1)[0])  # faults from the env's seed, apart from the knot seeds
+        # Faults and the patch's warps (per-warp positions and tensions at randomize >= 1) each from a child
+        # stream of the env's seed, apart from the knot seeds.
+        fault_rng, sheet_rng = self.np_random.spawn(2)
+        self.sheet = WarpSheet.draw(self.mech.geo.n_warps, *self._warp_base, self.randomize, sheet_rng)
+        self.mech.set_warps(self.sheet.x, self.sheet.tension)
+        self.mech.reset(fault_rng)
         self._done = False
         try:
             self._prepare_knot(new_row=True)
@@ -210,10 +225,10 @@ class LoomCycleEnv(gym.Env):
 
         With ``sim.neighbour_knots`` the previous knot of the row, if it verified, stays beside it.
         """
-        opts = None
+        opts = {"warps": self.sheet.window(self.lc.loom.selvedge_warps + 2 * self.col, self._n_neighbours)}
         if self._neighbour is not None:
             shape, rgba = self._neighbour
-            opts = {"neighbour_knot": shape, "neighbour_rgba": rgba}
+            opts.update(neighbour_knot=shape, neighbour_rgba=rgba)
         obs_k, info_k = self.knot_env.reset(seed=self._knot_seed(), options=opts)
         self._knot_steps = 0
         c = self._yarn_hex()
@@ -324,6 +339,9 @@ class LoomCycleEnv(gym.Env):
             "verified": bool(info_k.get("is_success", False)),
             "failure_reason": info_k.get("failure_reason"),
             "finished_at": self.loom_time,
+            "warp_pitch": info_k.get("warp_pitch"),  # the loom's warps at this pair
+            "warp_tension": info_k.get("warp_tension"),
+            "fell_height": self.mech.fell_z,
             "pile": dict(self._pile),  # handlings, Geneva slips and knife retries of its preparation
         }
         self.carpet[self.row][self.col] = cell
@@ -401,6 +419,7 @@ class LoomCycleEnv(gym.Env):
             "mechanism_phases": self._new_phases,
             "fault": self._fault,
             "fault_cause": self._fault_cause,
+            "fell_height": self.mech.fell_z,  # above where the patch started (the knot env works in the fell's frame)
             "pile": dict(self._pile),
         }
         if self.obs_mode in ("knot", "pixels"):

@@ -32,6 +32,13 @@ class LoomFrameConfig:
     beam_z: float = F(0.30, 0.05, 3.0, "height of the upper beam above the fell, m")
     heddle_z: float = F(0.15, 0.02, 2.0, "height of the heddle eyes above the fell, m")
     working_angle: float = F(86.0, 60.0, 89.9, "angle of each warp leg to the shed force at full shed, deg (App. A)")
+    row_height: float = F(
+        5e-3,
+        0.0,
+        0.05,
+        "rise of the fell per woven row (its knots and wefts), m; 5 mm = square knots at 2.5 mm pitch (20 V x 20 H "
+        "per dm; thesis §1.2 gives densities as V x H knots per dm²); 0 keeps the fell where the patch started",
+    )
 
 
 @dataclass

@@ -170,6 +170,27 @@ class LoomMechanisms:
         self.last_pile: dict = {}
         self.reset()
 
+    def set_warps(self, x: np.ndarray, tension: np.ndarray):
+        """Stand each warp at its own ``x`` (m, loom frame) and pull it with its own ``tension`` (N).
+
+        Edits the compiled model in place (the warp sites, the tensioners, the drag the warps put on the
+        weft and on the carrier's wheels, from the mean tension); :meth:`reset` then starts from it.
+        """
+        m, g, lc = self.model, self.geo, self.lc
+        x, tension = np.asarray(x, dtype=float), np.asarray(tension, dtype=float)
+        if x.shape != (g.n_warps,) or tension.shape != (g.n_warps,):
+            raise ValueError(f"set_warps needs {g.n_warps} warp positions and tensions, got {x.shape}, {tension.shape}")
+        g.warp_x = x.copy()
+        for j in range(g.n_warps):
+            for s in ("fell", "eye", "beam"):
+                m.site_pos[m.site(f"warp/w{j}_{s}").id, 0] = x[j]
+            m.actuator_biasprm[m.actuator(f"warp/w{j}_tension").id, 0] = -tension[j]
+        self.tension = float(np.mean(tension))
+        self.load_per_warp = vertical_load_per_warp(self.tension, lc.loom.working_angle)
+        carrier = m.jnt_dofadr[m.joint("weft/carrier").id]
+        m.dof_frictionloss[carrier] = lc.weft.rolling_resistance * self.load_per_warp * lc.weft.footprint_warps
+        m.dof_frictionloss[self.weft_d] = lc.sley.weft_friction * self.load_per_warp * g.n_warps
+
     # ---------------------------------------------------------------- setup
     def _make_servos(self):
         lc, m = self.lc, self.model
@@ -240,6 +261,31 @@ class LoomMechanisms:
         self._wheel, self._driver = self.index["pile/wheel"], self.index["pile/driver"]
         self.knife_act = m.actuator("pile/knife").id
         self.knife_jnt = m.joint("pile/knife").id
+        self._fell_base = {  # what stands on the fell, as built (fell at 0)
+            "weft_range": m.jnt_range[m.joint("sley/weft").id].copy(),
+            "press_range": m.jnt_range[m.joint("sley/press").id].copy(),
+            "bodies": {b: float(m.body_pos[m.body(b).id, 2]) for b in ("weft/carrier_b", "cutter/blade_b")},
+            "fell_geom": float(m.geom_pos[m.geom("fell").id, 2]),
+        }
+        self.fell_z = 0.0
+
+    def set_fell(self, z: float):
+        """The fell (the top of the woven carpet, onto which the next weft is beaten) at ``z`` m above where
+        the patch started.
+
+        Everything that works at the fell follows it: the weft's stop and insertion height, the sley's
+        press stroke, the arm's working height, the carrier and the cutter, the fell and the warps' lower
+        ends (so the warp legs to the heddle shorten). Edits the model in place.
+        """
+        m, b = self.model, self._fell_base
+        self.fell_z = float(z)
+        m.jnt_range[m.joint("sley/weft").id] = b["weft_range"] + z
+        m.jnt_range[m.joint("sley/press").id, 1] = b["press_range"][1] + z
+        for body, z0 in b["bodies"].items():
+            m.body_pos[m.body(body).id, 2] = z0 + z
+        m.geom_pos[m.geom("fell").id, 2] = b["fell_geom"] + z
+        for j in range(self.geo.n_warps):
+            m.site_pos[m.site(f"warp/w{j}_fell").id, 2] = z
 
     def reset(self, rng: np.random.Generator | None = None):
         """Heddle neutral, carrier and cutter parked left, sley up and swung out, weft on the fell, arm at pair 0.
@@ -254,6 +300,8 @@ class LoomMechanisms:
         self._slip_from: float | None = None  # driver angle where a slipping index began
         self.fault_counts = {"geneva_slip": 0, "weft_break": 0, "knife_fail": 0}
         m.jnt_range[self.knife_jnt, 1] = lc.pile.knife_stroke
+        self.set_fell(0.0)
+        self.rows_woven = 0
         mujoco.mj_resetData(m, d)
         home = {
             "weft/carrier": -g.carrier_park,
@@ -281,7 +329,7 @@ class LoomMechanisms:
 
     @property
     def press_park(self) -> float:
-        return self.lc.weft.insertion_z + self.lc.sley.weft_radius + PARK_CLEAR
+        return self.fell_z + self.lc.weft.insertion_z + self.lc.sley.weft_radius + PARK_CLEAR
 
     @property
     def time(self) -> float:
@@ -440,7 +488,7 @@ class LoomMechanisms:
     def weft_pass(self, phase: str, trace: bool = False) -> float:
         """The carrier crosses the shed from its park side to the other, laying the weft."""
         if self.carrier_side < 0:  # a new pick goes into the shed at the insertion height
-            self.data.qpos[self.weft_q] = self.lc.weft.insertion_z
+            self.data.qpos[self.weft_q] = self.fell_z + self.lc.weft.insertion_z
             self.data.qvel[self.weft_d] = 0.0
         goal = -self.carrier_side * self.geo.carrier_park
         if self._draw(self.lc.faults.weft_break):  # the weft parts somewhere in the shed; the stop motion halts
@@ -456,13 +504,13 @@ class LoomMechanisms:
         return dur
 
     def weft_at_fell(self) -> bool:
-        return self.q("sley/weft") - self.lc.sley.weft_radius <= self.lc.sley.tolerance
+        return self.q("sley/weft") - self.fell_z - self.lc.sley.weft_radius <= self.lc.sley.tolerance
 
     def beat_up(self, trace: bool = False) -> float:
         """Swing the comb in, press the weft onto the fell, lift and swing out (one sley cycle)."""
         s = self.lc.sley
         t = self.move("sley", "swing in", {"sley/swing": 0.0})
-        target = 2 * s.weft_radius - s.overtravel  # comb edge below the top of the weft lying on the fell
+        target = self.fell_z + 2 * s.weft_radius - s.overtravel  # comb edge below the top of the weft on the fell
         t += self.move(
             "sley",
             "beat-up",
@@ -478,11 +526,12 @@ class LoomMechanisms:
 
     def arm_to_pair(self, k: int, trace: bool = False) -> float:
         """Lift the weaver, travel to knot pair (2k, 2k+1), lower it (PPP arm, simulated)."""
-        lift = self.lc.arm.lift
-        t = self.move("arm", "lift", {"arm/z": lift}) if lift > 0 else 0.0
+        lift, fell = self.lc.arm.lift, self.fell_z
+        up = lift > 0 or fell != self.ref[self.index["arm/z"]]  # the fell may have risen since the last knot
+        t = self.move("arm", "lift", {"arm/z": fell + lift}) if up else 0.0
         t += self.move("arm", "travel", {"arm/x": self.geo.pair_x(k)}, trace=("arm/x",) if trace else ())
         if lift > 0:
-            t += self.move("arm", "lower", {"arm/z": 0.0})
+            t += self.move("arm", "lower", {"arm/z": fell})
         return t
 
     def _draw(self, p: float) -> bool:
@@ -598,7 +647,13 @@ class LoomMechanisms:
         return dur
 
     def row_weaving(self) -> dict[str, float]:
-        """Shed, weft, counter-shed, weft, beat-up, shed closed: the row before its knots."""
+        """Shed, weft, counter-shed, weft, beat-up, shed closed: the row before its knots.
+
+        From the second row on, the fell stands ``loom.row_height`` higher per row already woven: the wefts
+        are beaten onto the knots of the row below.
+        """
+        self.set_fell(self.rows_woven * self.lc.loom.row_height)
+        self.rows_woven += 1
         out = {"heddle": 0.0, "weft": 0.0, "sley": 0.0}
         out["heddle"] += self.shed(+1, "open shed")
         out["weft"] += self.weft_pass("weft pass 1")

@@ -73,15 +73,16 @@ def body_mask(points: np.ndarray, top: float) -> np.ndarray:
     return mask
 
 
-def beside(shape, pitch: float, fell_z: float, tail_top: float) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """World points and collide mask for a knot ``shape`` (pair frame, z from the fell) two pitches left.
+def beside(shape, pair_x: float, fell_z: float, tail_top: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """World points and collide mask for a knot ``shape`` (pair frame, z from the fell) on the pair whose
+    middle is at ``pair_x`` (the pair to the left: -2 pitches on a regular sheet).
 
     ``None`` gives ``(None, None)`` (no neighbour); a malformed shape is passed on for :func:`place` to refuse.
     """
     if shape is None:
         return None, None
     rel = np.asarray(shape, dtype=float)
-    points = rel + np.array([-2 * pitch, 0.0, fell_z])
+    points = rel + np.array([pair_x, 0.0, fell_z])
     ok = rel.ndim == 2 and rel.shape[1:] == (3,)
     return points, body_mask(rel, tail_top) if ok else None
 

@@ -33,6 +33,7 @@ class ScenePose:
     """Per-episode geometry perturbations (from randomization); zeros are nominal."""
 
     warp_dx: np.ndarray | None = None  # (W,) x offsets of each warp, m
+    warp_tension: np.ndarray | None = None  # (W,) tension of each warp, N (None: warp.tension for all)
     yarn_offset: tuple = (0.0, 0.0, 0.0)  # presented pile offset, m
     yarn_yaw: float = 0.0  # presented pile rotation about z, rad
 
@@ -63,7 +64,8 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
 
     width = (2 * cfg.warp.n_neighbours + 4) * cfg.warp.pitch
     z0 = cfg.fell.z_top + cfg.weaver.knot_height
-    s.attach(warps.build_warps(cfg.warp, pose.warp_dx, cfg.sim.timestep), prefix="loom/", frame=s.worldbody.add_frame())
+    loom = warps.build_warps(cfg.warp, pose.warp_dx, cfg.sim.timestep, pose.warp_tension)
+    s.attach(loom, prefix="loom/", frame=s.worldbody.add_frame())
     s.attach(warps.build_fell(cfg.fell, width), prefix="fell/", frame=s.worldbody.add_frame())
     center = np.array([0.0, cfg.weaver.present_y, z0]) + np.asarray(pose.yarn_offset)
     s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/", frame=s.worldbody.add_frame())

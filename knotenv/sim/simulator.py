@@ -288,7 +288,7 @@ class Simulator:
         """(W,) tension of each warp, N: magnitude of the force at its top pin.
 
         A static neighbour warp (``warp.neighbour_model='static'``) is rigid and has no pin: it reads as
-        the configured ``warp.tension``.
+        its configured tension (the pose's per-warp tension, else ``warp.tension``).
         """
         d = self.data
         sel = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
@@ -297,7 +297,8 @@ class Simulator:
         out = np.zeros(self.n_warps)
         for k, eq in enumerate(self.pin_eqs):
             if self.static_warps[k]:
-                out[k] = self.cfg.warp.tension
+                pt = self.pose.warp_tension
+                out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
                 continue
             rows = f[ids == eq]
             out[k] = float(np.linalg.norm(rows)) if len(rows) else 0.0

@@ -39,8 +39,9 @@ def is_static(cfg: WarpConfig, k: int) -> bool:
     return cfg.neighbour_model == "static" and k not in target_indices(cfg)
 
 
-def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujoco.MjSpec:
-    """Warps named ``w{k}_...``; ``x_offsets`` (metres) perturbs each warp's x.
+def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4, tensions=None) -> mujoco.MjSpec:
+    """Warps named ``w{k}_...``; ``x_offsets`` (metres) perturbs each warp's x; ``tensions`` (N, one per
+    warp; default ``cfg.tension`` for all) pulls each warp with its own tension.
 
     The top pin is as stiff as stays stable (time constant 5 timesteps): a soft pin
     would let the 15 N tension stretch it by millimetres. With ``neighbour_model='static'``
@@ -50,6 +51,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujo
     xs = warp_x_positions(cfg)
     if x_offsets is not None:
         xs = xs + np.asarray(x_offsets)
+    tens_k = np.full(len(xs), cfg.tension) if tensions is None else np.asarray(tensions, dtype=float)
     tl, tr = target_indices(cfg)
     length = cfg.z_top - cfg.z_bottom
     for k, x in enumerate(xs):
@@ -120,7 +122,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4) -> mujo
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.gainprm[0] = 0.0
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        act.biasprm[0:3] = [-cfg.tension, 0.0, 0.0]
+        act.biasprm[0:3] = [-float(tens_k[k]), 0.0, 0.0]
         act.ctrllimited = True
         act.ctrlrange = [0.0, 1.0]
     return spec
