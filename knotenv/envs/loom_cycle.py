@@ -7,7 +7,10 @@ crosses → counter-shed → second weft pass → sley beat-up → shed closed; 
 each knot ``k``: the PPP arm carries the weaver to warp pair (2k, 2k+1), the pile
 preparation selects the colour ``pattern[r][k]`` (tube box, Geneva index, knife,
 Geneva index), and the knot is tied **by the inner knot env, driven by whatever
-policy acts on this env**; the pile is cut every ``cutter.every_rows`` rows (§1.2).
+policy acts on this env**; the pile is cut every ``cutter.every_rows`` rows (§1.2). The patch has one warp sheet
+(:mod:`knotenv.envs.warp_sheet`: per-warp positions and tensions, drawn at reset at randomize ≥ 1); the
+mechanism model stands on it and each knot is tied in its pair's window of it. The fell rises
+``loom.row_height`` per woven row.
 
 Each ``step(action)`` forwards the action to the inner knot env. When the inner
 episode ends, the knot's outcome goes into the carpet grid, the mechanism phases
