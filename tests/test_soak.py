@@ -114,6 +114,21 @@ def test_phi_tracker_matches_the_progress_terms():
     assert np.isclose(hook.progress, hook.phis[-1] - hook.phi0, atol=1e-9)
 
 
+def test_phi_curve_plays_only_the_checkpoints_in_the_asked_range(tmp_path):
+    from knotenv.training import phi_curve
+    from knotenv.training import run_dir as rd
+
+    ck = tmp_path / rd.CHECKPOINTS
+    ck.mkdir()
+    for steps in (16384, 32768, 212992):
+        (ck / f"{rd.PREFIX}_{steps}_steps.zip").write_bytes(b"")
+    assert [s for s, _ in phi_curve.checkpoints(tmp_path)] == [16384, 32768, 212992]
+    assert [s for s, _ in phi_curve.checkpoints(tmp_path, 20000)] == [32768, 212992]
+    assert [s for s, _ in phi_curve.checkpoints(tmp_path, 0, 32768)] == [16384, 32768]
+    with pytest.raises(SystemExit):  # an empty range is refused before anything is played
+        phi_curve.main([str(tmp_path), "--from-steps", "300000"])
+
+
 class Explode:
     """Fault injection: after the first step, give the yarn an absurd velocity; the next step goes unstable."""
 

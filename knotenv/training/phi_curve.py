@@ -1,6 +1,7 @@
 """The learning curve of the knot potential φ: every checkpoint of a run, played for a few episodes.
 
     python -m knotenv.training.phi_curve RUN_DIR [--episodes 10] [--stochastic] [--json OUT]
+        [--from-steps N] [--to-steps N]    # only the checkpoints in that range (e.g. those a resumed run added)
 
 φ (:func:`knotenv.envs.rewards.potential`) is what the ``progress`` reward term differences: the mean clipped
 winding around the target warps, +0.5 for the target class, +``w_seated`` when seated. Per checkpoint the
@@ -40,14 +41,23 @@ class PhiTracker:
         self.wraps = info["wraps"]
 
 
-def checkpoints(run: Path) -> list[tuple[int, Path]]:
+def checkpoints(run: Path, from_steps: int = 0, to_steps: int = 2**62) -> list[tuple[int, Path]]:
+    """(steps, path) of the run's checkpoints with ``from_steps <= steps <= to_steps``, in order."""
     out = []
     for p in sorted((run / rd.CHECKPOINTS).glob(f"{rd.PREFIX}_*_steps.zip")):
-        out.append((int(p.stem.split("_")[1]), p))
+        steps = int(p.stem.split("_")[1])
+        if from_steps <= steps <= to_steps:
+            out.append((steps, p))
     return sorted(out)
 
 
-def curve(run: Path, episodes: int, deterministic: bool = True, seed: int = 10_000) -> list[dict]:
+def curve(
+    run: Path,
+    episodes: int,
+    deterministic: bool = True,
+    seed: int = 10_000,
+    steps_range: tuple[int, int] = (0, 2**62),
+) -> list[dict]:
     import yaml
 
     from knotenv.training.config import resolve
@@ -57,7 +67,7 @@ def curve(run: Path, episodes: int, deterministic: bool = True, seed: int = 10_0
     cfg = resolve(yaml.safe_load((run / "config.yaml").read_text()))
     env = make_env(cfg, cfg.train.fidelity, cfg.train.randomize)
     rows = []
-    for steps, path in checkpoints(run):
+    for steps, path in checkpoints(run, *steps_range):
         policy = load_policy(str(path), env)
         hook = PhiTracker()
         start, final, peak, prog, wraps, succ = [], [], [], [], [], 0
@@ -98,10 +108,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--stochastic", action="store_true", help="sample actions (default: the policy's mean)")
     p.add_argument("--json", type=Path, default=None, help="default: RUN/phi_curve.json")
+    p.add_argument("--from-steps", type=int, default=0, help="skip checkpoints before this many steps")
+    p.add_argument("--to-steps", type=int, default=2**62, help="skip checkpoints after this many steps")
     a = p.parse_args(argv)
     if not checkpoints(a.run):
         p.error(f"{a.run}: no checkpoints in {a.run / rd.CHECKPOINTS}")
-    rows = curve(a.run, a.episodes, deterministic=not a.stochastic)
+    if not checkpoints(a.run, a.from_steps, a.to_steps):
+        p.error(f"{a.run}: no checkpoint between {a.from_steps} and {a.to_steps} steps")
+    rows = curve(a.run, a.episodes, deterministic=not a.stochastic, steps_range=(a.from_steps, a.to_steps))
     out = a.json or a.run / "phi_curve.json"
     write_json_atomic(out, {"run": str(a.run), "deterministic": not a.stochastic, "curve": rows})
     print(f"-> {out}")
