@@ -67,7 +67,7 @@ def probe_obs(n: int = 3) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------- config checks
-@pytest.mark.parametrize("name", ["default", "ppo_residual", "sac_residual", "ppo_full", "ppo_full_delta", "fast"])
+@pytest.mark.parametrize("name", ["default", "ppo_residual", "sac_residual", "ppo_full", "ppo_full_delta", "sac_full_delta", "fast"])
 def test_shipped_configs_resolve(name):
     cfg = resolve(CONFIGS / f"{name}.yaml")
     assert isinstance(cfg, TrainConfig)
@@ -261,7 +261,7 @@ def test_training_is_seeded(tmp_path):
     assert not np.array_equal(pa, pc)
 
 
-@pytest.mark.parametrize("name", ["sac_residual.yaml", "ppo_full.yaml"])
+@pytest.mark.parametrize("name", ["sac_residual.yaml", "ppo_full.yaml", "sac_full_delta.yaml"])
 def test_other_algorithms_train_and_save(tmp_path, name):
     from stable_baselines3 import PPO, SAC
 
@@ -272,7 +272,7 @@ def test_other_algorithms_train_and_save(tmp_path, name):
     assert isinstance(model, cls)
     assert cls.load(run / "model.zip", device="cpu").num_timesteps == 64
     meta = json.loads((run / "policy_meta.json").read_text())
-    assert (meta["residual"] is None) == (name == "ppo_full.yaml")
+    assert (meta["residual"] is None) == ("full" in name)
 
 
 def test_subproc_vec_env_gives_the_dummy_trajectories():
