@@ -67,7 +67,9 @@ def probe_obs(n: int = 3) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------- config checks
-@pytest.mark.parametrize("name", ["default", "ppo_residual", "sac_residual", "ppo_full", "ppo_full_delta", "sac_full_delta", "fast"])
+@pytest.mark.parametrize(
+    "name", ["default", "ppo_residual", "sac_residual", "ppo_full", "ppo_full_delta", "sac_full_delta", "fast"]
+)
 def test_shipped_configs_resolve(name):
     cfg = resolve(CONFIGS / f"{name}.yaml")
     assert isinstance(cfg, TrainConfig)
