@@ -27,7 +27,9 @@ import numpy as np
 from knotenv.config import KnotEnvConfig, WarpConfig
 from knotenv.configtree import check_value
 from knotenv.envs.randomize import LEVELS  # the one tolerance table
+from knotenv.loom.builder import patch_x
 from knotenv.sim.scene import ScenePose
+from knotenv.sim.warps import window_x
 
 WINDOW_KEYS = ("pitch", "dx", "tension", "left_pair_x")
 
@@ -51,8 +53,7 @@ class WarpSheet:
 
     @classmethod
     def nominal(cls, n_warps: int, pitch: float, tension: float) -> WarpSheet:
-        x = (np.arange(n_warps) - (n_warps - 1) / 2) * pitch
-        return cls(x, np.full(n_warps, float(tension)))
+        return cls(patch_x(n_warps, pitch), np.full(n_warps, float(tension)))
 
     @classmethod
     def draw(cls, n_warps: int, pitch: float, tension: float, level: int, rng: np.random.Generator) -> WarpSheet:
@@ -80,8 +81,7 @@ class WarpSheet:
             )
         mid = 0.5 * (self.x[j] + self.x[j + 1])
         pitch = float(self.x[j + 1] - self.x[j])
-        idx = np.arange(-n_neighbours, n_neighbours + 2) - 0.5
-        dx = self.x[lo : hi + 1] - mid - idx * pitch
+        dx = self.x[lo : hi + 1] - mid - window_x(n_neighbours, pitch)
         left = 0.5 * (self.x[j - 2] + self.x[j - 1]) - mid if j >= 2 else -2.0 * pitch
         return WarpWindow(pitch, tuple(dx.tolist()), tuple(self.tension[lo : hi + 1].tolist()), float(left))
 

@@ -42,6 +42,11 @@ def vertical_load_per_warp(tension: float, working_angle_deg: float) -> float:
     return 2.0 * tension * math.cos(math.radians(working_angle_deg))
 
 
+def patch_x(n_warps: int, pitch: float) -> np.ndarray:
+    """x of every warp of a regular patch, left to right, centred on the patch."""
+    return (np.arange(n_warps) - (n_warps - 1) / 2) * pitch
+
+
 class Geometry:
     """Where everything is across the patch: warp x, knot pair centres, park positions."""
 
@@ -49,7 +54,7 @@ class Geometry:
         self.knots = knots
         self.pitch = pitch
         self.n_warps = 2 * knots + 2 * lc.loom.selvedge_warps
-        self.warp_x = (np.arange(self.n_warps) - (self.n_warps - 1) / 2) * pitch
+        self.warp_x = patch_x(self.n_warps, pitch)
         self.half_width = (self.n_warps - 1) / 2 * pitch  # outermost warp centre
         self.selvedge = lc.loom.selvedge_warps
         self.shed_open = lc.loom.heddle_z * math.tan(math.radians(90.0 - lc.loom.working_angle))
@@ -156,9 +161,19 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
     _motor(spec, "heddle/pinion", h.torque)
 
 
+def carrier_drag(lc: LoomConfig, load_per_warp: float) -> float:
+    """Rolling resistance of the carrier's wheels on the warps under them, N."""
+    return lc.weft.rolling_resistance * load_per_warp * lc.weft.footprint_warps
+
+
+def weft_drag(lc: LoomConfig, load_per_warp: float, n_warps: int) -> float:
+    """Friction of the beaten weft on every warp it crosses, N."""
+    return lc.sley.weft_friction * load_per_warp * n_warps
+
+
 def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     wc = lc.weft
-    rr = wc.rolling_resistance * load_per_warp * wc.footprint_warps
+    rr = carrier_drag(lc, load_per_warp)
     b = spec.worldbody.add_body(name="weft/carrier_b", pos=[0, 0, wc.insertion_z], gravcomp=1)
     lim = g.carrier_park + 0.05
     _servo_joint(b, "weft/carrier", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=rr)
@@ -206,7 +221,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         friction=[0.3, 0.005, 1e-4],
     )
     cg.contype, cg.conaffinity = 1, 0
-    drag = s.weft_friction * load_per_warp * g.n_warps
+    drag = weft_drag(lc, load_per_warp, g.n_warps)
     weft = w.add_body(name="sley/weft_b", pos=[0, 0, 0], gravcomp=1)  # it lies on the shed's lower warps
     _servo_joint(
         weft,

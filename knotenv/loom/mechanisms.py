@@ -45,7 +45,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from knotenv.loom.builder import COMB_H, PARK_CLEAR, Geometry, build_loom, vertical_load_per_warp
+from knotenv.loom.builder import (
+    COMB_H,
+    PARK_CLEAR,
+    Geometry,
+    build_loom,
+    carrier_drag,
+    vertical_load_per_warp,
+    weft_drag,
+)
 from knotenv.loom.config import LoomConfig
 
 
@@ -188,8 +196,8 @@ class LoomMechanisms:
         self.tension = float(np.mean(tension))
         self.load_per_warp = vertical_load_per_warp(self.tension, lc.loom.working_angle)
         carrier = m.jnt_dofadr[m.joint("weft/carrier").id]
-        m.dof_frictionloss[carrier] = lc.weft.rolling_resistance * self.load_per_warp * lc.weft.footprint_warps
-        m.dof_frictionloss[self.weft_d] = lc.sley.weft_friction * self.load_per_warp * g.n_warps
+        m.dof_frictionloss[carrier] = carrier_drag(lc, self.load_per_warp)
+        m.dof_frictionloss[self.weft_d] = weft_drag(lc, self.load_per_warp, g.n_warps)
 
     # ---------------------------------------------------------------- setup
     def _make_servos(self):

@@ -17,11 +17,15 @@ from knotenv.config import FellConfig, WarpConfig
 from knotenv.sim.common import FELL, RGBA, SPREADER, WARP, collision
 
 
+def window_x(n_neighbours: int, pitch: float) -> np.ndarray:
+    """x of every warp of a regular window, left to right, from the target pair's middle."""
+    idx = np.arange(-n_neighbours, n_neighbours + 2) - 0.5  # ... -1.5, -0.5, +0.5, +1.5 ...
+    return idx * pitch
+
+
 def warp_x_positions(cfg: WarpConfig) -> np.ndarray:
     """x of every warp in the window, left to right; targets are the middle two."""
-    n = cfg.n_neighbours
-    idx = np.arange(-n, n + 2) - 0.5  # ... -1.5, -0.5, +0.5, +1.5 ...
-    return idx * cfg.pitch
+    return window_x(cfg.n_neighbours, cfg.pitch)
 
 
 def target_indices(cfg: WarpConfig) -> tuple[int, int]:
