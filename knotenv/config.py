@@ -104,10 +104,12 @@ class FellConfig:
         "from options['neighbour_knot'] (LoomCycle turns this on; knotenv/sim/neighbour_knot.py)",
     )
     neighbour_knot_radius: float = F(
-        0.5e-3,
+        0.4e-3,
         0.1e-3,
         2e-3,
-        "radius of the neighbour knot's yarn, m (the pile yarn's own 0.5 mm by default: uncompressed)",
+        "radius of the neighbour knot's yarn, m: the 0.5 mm pile yarn flattened 20 % by its own beat-up (a design "
+        "assumption; no source for wool's compression was found). 4 x 8 star at L1: 0.5 mm verified 27/32 at seeds "
+        "0 and 1, 0.4 mm 31/32 and 30/32 (docs/loom.md)",
     )
     neighbour_knot_solref: float = F(
         0.01,

@@ -42,7 +42,8 @@ def test_only_a_scene_built_for_it_has_a_neighbour_knot():
     assert len(sim.neighbour_geoms) == sim.cfg.yarn.segments
     with pytest.raises(ValueError, match="fell.neighbour_knot"):
         nk.place(Simulator(make_config(fidelity="fast")).model, sim.data, None)
-    assert np.allclose(sim.model.geom_size[sim.neighbour_geoms, 0], sim.cfg.yarn.radius)
+    assert np.allclose(sim.model.geom_size[sim.neighbour_geoms, 0], sim.cfg.fell.neighbour_knot_radius)
+    assert sim.cfg.fell.neighbour_knot_radius < sim.cfg.yarn.radius  # a beaten knot's yarn is flattened
     thin = _sim(**{"fell.neighbour_knot_radius": 0.3e-3})
     assert np.allclose(thin.model.geom_size[thin.neighbour_geoms, 0], 0.3e-3)
     soft = _sim(**{"fell.neighbour_knot_solref": 0.01, "fell.neighbour_knot_solimp": (0.3, 0.9, 6e-4, 0.5, 2.0)})
