@@ -26,6 +26,7 @@ BLOCKS = (
     "memory",
     "cost_growth",
     "levers",
+    "training",
 )
 # figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
 # bench fault), and a second env may reuse memory the allocator already holds
@@ -109,6 +110,21 @@ def test_profile_shares_and_sweeps(quick):
         assert blk["loglog_slope"] is None or math.isfinite(blk["loglog_slope"]), name  # None: < 2 stable points
     for blk in quick["parallel"].values():
         assert blk["ratio_2env_vs_1env"] > 0
+
+
+def test_training_block_is_the_main_jobs_config(quick):
+    from knotenv.bench.training import main_job_config
+
+    tr = quick["training"]
+    assert set(tr["layouts"]) == {"1_envs", "2_envs"}
+    for blk in tr["layouts"].values():
+        assert blk["env_steps"] == blk["n_steps"] * blk["n_envs"] * tr["rollouts"]  # every rollout ran
+        assert blk["vec_env"] == "subproc" and blk["env_steps_per_s"] > 0
+    assert quick["training_steps_per_s_2env"] == tr["layouts"]["2_envs"]["env_steps_per_s"]
+    cfg = main_job_config(2, 3, 128)
+    assert (cfg.train.total_timesteps, cfg.eval.freq, cfg.train.randomize) == (768, 0, 1)  # default.yaml's level
+    with pytest.raises(ValueError, match="rollouts"):
+        main_job_config(2, 0)
 
 
 def test_pixel_cost_block(quick):

@@ -3,7 +3,7 @@
 Measures, on this machine, the raw physics rate of the knot scene, the env's
 overhead on top of it, the real-time factor and verified knots per core-hour of
 the scripted symmetric knot at both fidelities, vec-env throughput with 1 and 2
-envs, memory per env, how ``mj_step`` cost grows with yarn segments and warps,
+envs, the main job's training throughput with 1 and 2 envs, memory per env, how ``mj_step`` cost grows with yarn segments and warps,
 and where the time inside ``mj_step`` goes, and what pixel observations cost
 (:mod:`knotenv.bench.pixels`). Every figure is the median of
 several runs with min and max. ``docs/benchmarks.md`` explains each figure.
@@ -24,6 +24,7 @@ from knotenv.bench import interleave as bench_interleave
 from knotenv.bench import parallel as bench_parallel
 from knotenv.bench import pixels as bench_pixels
 from knotenv.bench import sweep as bench_sweep
+from knotenv.bench import training as bench_training
 from knotenv.bench.table import print_tables
 from knotenv.bench.util import command_line, loadavg, summary, write_json_atomic
 from knotenv.config import FIDELITIES, make_config
@@ -43,6 +44,8 @@ MODES = {
         sweep_steps=200,
         pixel_steps=100,
         lever_seeds=(10000,),
+        train_n_steps=256,
+        train_rollouts=1,
     ),
     "full": dict(
         runs=5,
@@ -57,6 +60,8 @@ MODES = {
         sweep_steps=500,
         pixel_steps=300,
         lever_seeds=(10000, 10001, 10002, 10003),
+        train_n_steps=None,  # the main job's own 1024 per sub-env
+        train_rollouts=2,
     ),
 }
 # per-run figures of an episode run that get a median/min/max summary
@@ -170,6 +175,11 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         log(f"vec-env throughput ({fid})")
         res["parallel"][fid] = bench_parallel.parallel(fid, p["vec_steps"], max(p["vec_windows"], 1), log)
 
+    load["training"] = loadavg()
+    res["training"] = bench_training.training_throughput(
+        (1, 2), p["train_rollouts"], p["train_n_steps"], log=log
+    )
+
     res["memory"] = {}
     for fid in p["mem_fidelities"]:
         load[f"memory_{fid}"] = loadavg()
@@ -203,6 +213,8 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         speedup_levers_standard=res["levers"]["standard"]["speedup"],
         speedup_levers_fast=res["levers"]["fast"]["speedup"],
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
+        training_steps_per_s_1env=res["training"]["layouts"]["1_envs"]["env_steps_per_s"],
+        training_steps_per_s_2env=res["training"]["layouts"]["2_envs"]["env_steps_per_s"],
         memory_per_env_mb=mem["first_env_peak_mb"]["median"],
         pixels_extra_step_time_1x84=res["pixels"].get("extra_1x84"),
         duration_s=time.perf_counter() - t0,

@@ -80,6 +80,21 @@ def print_tables(res: dict, console: Console | None = None):
         )
     con.print(p)
 
+    tr = res.get("training")
+    if tr:
+        tt = Table(title=f"main-job training (configs/default.yaml, {tr['rollouts']} PPO rollout(s)), env steps/s")
+        for c in ("sub-envs", "vec env", "env steps", "wall s", "env steps/s"):
+            tt.add_column(c, justify="right")
+        for blk in tr["layouts"].values():
+            tt.add_row(
+                str(blk["n_envs"]),
+                blk["vec_env"],
+                str(blk["env_steps"]),
+                f"{blk['wall_s']:.1f}",
+                f"{blk['env_steps_per_s']:.1f}",
+            )
+        con.print(tt)
+
     m = Table(title="memory per env (RSS growth, fresh process), MB — median (min–max)")
     for c in ("fidelity", "first env", "another env"):
         m.add_column(c, justify="right")
