@@ -3,7 +3,8 @@
 Measures, on this machine, the raw physics rate of the knot scene, the env's
 overhead on top of it, the real-time factor and verified knots per core-hour of
 the scripted symmetric knot at both fidelities, vec-env throughput with 1 and 2
-envs, the main job's training throughput with 1 and 2 envs, memory per env, how ``mj_step`` cost grows with yarn segments and warps,
+envs, the main job's training throughput with 1 and 2 envs, memory per env,
+how ``mj_step`` cost grows with yarn segments and warps,
 and where the time inside ``mj_step`` goes, and what pixel observations cost
 (:mod:`knotenv.bench.pixels`). Every figure is the median of
 several runs with min and max. ``docs/benchmarks.md`` explains each figure.
@@ -176,9 +177,7 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         res["parallel"][fid] = bench_parallel.parallel(fid, p["vec_steps"], max(p["vec_windows"], 1), log)
 
     load["training"] = loadavg()
-    res["training"] = bench_training.training_throughput(
-        (1, 2), p["train_rollouts"], p["train_n_steps"], log=log
-    )
+    res["training"] = bench_training.training_throughput((1, 2), p["train_rollouts"], p["train_n_steps"], log=log)
 
     res["memory"] = {}
     for fid in p["mem_fidelities"]:
