@@ -6,8 +6,11 @@
 #   python -m knotenv.evaluate --config configs/fast.yaml ...
 # (tests/test_train.py checks it stays equal to fidelity="fast").
 env:
-  yarn:
-    segments: 20
   warp:
     target_segments: 3
     neighbour_segments: 1
+  sim:
+    timestep: 4.0e-4
+    frame_skip: 25
+  weaver:
+    coupling_solref: 8.0e-4

@@ -239,6 +239,13 @@ class SimConfig:
         (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
+    impratio: float = F(
+        1.0,
+        1.0,
+        1000.0,
+        "crutch: ratio of frictional to normal contact impedance (elliptic cones): > 1 makes friction stiffer "
+        "than the normal force, so less soft-friction creep, at no cost per step (MuJoCo's default 1)",
+    )
     island: bool = F(
         True,
         doc="speed lever: solve constraint islands separately; False sets mjDSBL_ISLAND: one solve is cheaper "
@@ -308,14 +315,18 @@ class KnotEnvConfig:
     action: ActionConfig = field(default_factory=ActionConfig)
 
 
-# "fast" fidelity: coarser yarn and warps, same step, and yarn–yarn contact kept (a knot whose
-# yarn could pass through itself would not be a real knot). The knot must still verify: at 16 yarn
-# segments (1.9 mm chords) it held both pulls but never seated (gap 0.33-0.49 mm at levels 0-1, 0 %
-# verified), at 18 it verified 9/20 at level 1, at 20 it verifies (docs/model.md, "Fast fidelity").
+# "fast" fidelity: coarser warps and a twice coarser step, the standard yarn, and yarn–yarn contact kept
+# (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
+# History (docs/model.md, "Fast fidelity"): at 16 yarn segments (1.9 mm chords) the knot held both pulls
+# but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
+# step at 0.4 ms and the standard 24 segments it verifies 92/100 at level 1 (standard: 96.5 %) and runs
+# 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with 20 segments: 81/100.
 FAST_OVERRIDES: dict[str, Any] = {
-    "yarn.segments": 20,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
+    "sim.timestep": 4e-4,
+    "sim.frame_skip": 25,  # the same 10 ms control period as standard
+    "weaver.coupling_solref": 8e-4,  # 2 x the step: what MuJoCo's clamp makes of the standard 0.4 ms anyway
 }
 
 

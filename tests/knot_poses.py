@@ -1,8 +1,13 @@
-"""Hand-made yarn centre-lines for tests: a Ghiordes knot around the two target warps, or a spoiled one."""
+"""Hand-made yarn centre-lines for tests: a Ghiordes knot around the two target warps, or a spoiled one;
+and the config of a scripted knot that is tied loose."""
 
 from __future__ import annotations
 
 import numpy as np
+
+# Fast fidelity at 16 yarn segments (1.9 mm chords) and the standard 0.2 ms step: the scripted symmetric knot
+# holds both pulls but never seats on its warps (gap > task.max_gap), so it must fail as too loose.
+LOOSE_16 = {"yarn.segments": 16, "sim.timestep": 2e-4, "sim.frame_skip": 50, "weaver.coupling_solref": 4e-4}
 
 
 def ghiordes(

@@ -52,8 +52,9 @@ def test_yaml_overrides_only_what_it_names(tmp_path):
 
 
 def test_fast_fidelity_overrides_then_user_overrides():
-    fast = make_config(fidelity="fast")
-    assert fast.yarn.segments < make_config().yarn.segments
+    fast, std = make_config(fidelity="fast"), make_config()
+    assert fast.warp.target_segments < std.warp.target_segments and fast.sim.timestep > std.sim.timestep
+    assert fast.sim.timestep * fast.sim.frame_skip == pytest.approx(std.sim.timestep * std.sim.frame_skip)
     assert make_config({"yarn.segments": 20}, fidelity="fast").yarn.segments == 20
     with pytest.raises(ConfigError, match="fidelity"):
         make_config(fidelity="ultra")

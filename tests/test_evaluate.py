@@ -21,6 +21,7 @@ import knotenv.eval.harness as ev
 from knotenv.eval.episode import run_episode
 from knotenv.eval.stats import summarize, wilson_interval
 from policies.loading import builtin_names, load_policy
+from tests.knot_poses import LOOSE_16
 
 ENV = "knotenv/SymmetricKnot-v0"
 SHORT = {"task.time_limit": 0.5}
@@ -461,7 +462,8 @@ def test_scripted_symmetric_end_to_end():
 
 
 def test_a_loose_knot_is_reported_as_too_loose_end_to_end():
-    """On the 16-segment chain the knot holds both pulls but does not seat: the harness must say exactly that."""
+    """On a 16-segment chain at the 0.2 ms step the knot holds both pulls but does not seat: the harness must
+    say exactly that."""
     f = ev.evaluate_policy(
         "scripted-symmetric",
         ENV,
@@ -469,7 +471,7 @@ def test_a_loose_knot_is_reported_as_too_loose_end_to_end():
         seed=0,
         randomize=0,
         fidelity="fast",
-        config={"yarn.segments": 16},
+        config=LOOSE_16,
         progress=False,
     )
     assert f["success_rate"] == 0.0 and f["successes"] == 0

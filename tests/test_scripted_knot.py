@@ -6,6 +6,7 @@ import pytest
 
 import knotenv  # noqa: F401
 from policies.scripted import AsymmetricKnotPolicy, Phase, SymmetricKnotPolicy
+from tests.knot_poses import LOOSE_16
 
 
 def run(env, policy, seed):
@@ -36,10 +37,10 @@ def test_scripted_symmetric_knot_at_level_0_fast_succeeds_and_is_tight():
 
 
 def test_at_16_yarn_segments_the_fast_knot_is_too_loose_to_count():
-    """Why fast fidelity has 20 yarn segments: at 16 the knot holds both pulls but never seats on its warps."""
-    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={"yarn.segments": 16})
+    """Why fast fidelity keeps more than 16 yarn segments: at 16 the knot holds both pulls but never seats."""
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=LOOSE_16)
     info = run(env, SymmetricKnotPolicy(env), 0)
-    assert not info["is_success"]
+    assert not info["is_success"] and env.unwrapped._pull.holds, info["failure_reason"]
     assert info["knot_gap"] > env.unwrapped.cfg.task.max_gap, info["knot_gap"]
 
 

@@ -70,11 +70,12 @@ def _pull_end0(hold: float, force: float, steps: int = 5) -> bool:
     body = sim.model.site_bodyid[sim.model.site("yarn/end0").id]
     sim.data.xfrc_applied[body, 1] = -force
     for _ in range(steps):
-        sim.step()
+        assert sim.step()  # a released end is pulled away, not thrown unstable
     return bool(sim.data.eq_active[sim.handlers["0"]])
 
 
 def test_the_pile_handler_lets_go_when_pulled_harder_than_its_hold():
-    assert not _pull_end0(hold=1.0, force=2.0)  # a finite clamp: the end slips out
-    assert _pull_end0(hold=1.0, force=0.5)  # under its hold it keeps the end
-    assert _pull_end0(hold=0.0, force=2.0)  # 0: it never lets go
+    # forces of the order of the pull test's 0.2 N: a free end pulled with 2 N is thrown off at the 0.4 ms step
+    assert not _pull_end0(hold=0.1, force=0.3)  # a finite clamp: the end slips out
+    assert _pull_end0(hold=0.1, force=0.05)  # under its hold it keeps the end
+    assert _pull_end0(hold=0.0, force=0.3)  # 0: it never lets go

@@ -52,6 +52,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     o.ls_iterations = sc.ls_iterations
     o.tolerance = sc.tolerance
     o.noslip_iterations = sc.noslip_iterations
+    o.impratio = sc.impratio
     if not sc.island:
         o.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     s.visual.global_.offwidth = 960
