@@ -27,6 +27,7 @@ BLOCKS = (
     "cost_growth",
     "levers",
     "training",
+    "fast_model",
 )
 # figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
 # bench fault), and a second env may reuse memory the allocator already holds
@@ -110,6 +111,16 @@ def test_profile_shares_and_sweeps(quick):
         assert blk["loglog_slope"] is None or math.isfinite(blk["loglog_slope"]), name  # None: < 2 stable points
     for blk in quick["parallel"].values():
         assert blk["ratio_2env_vs_1env"] > 0
+
+
+def test_fast_model_block_plays_the_old_fast_model_against_the_new(quick):
+    from knotenv.bench.interleave import FAST_BEFORE
+    from knotenv.config import make_config
+
+    fm = quick["fast_model"]
+    assert fm["old"] == FAST_BEFORE and fm["new"] == {}
+    assert make_config(FAST_BEFORE, "fast").sim.timestep < make_config(None, "fast").sim.timestep
+    assert quick["speedup_fast_model"] == fm["speedup"] > 0
 
 
 def test_training_block_is_the_main_jobs_config(quick):

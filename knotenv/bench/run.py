@@ -170,6 +170,11 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         levers = bench_interleave.LEVERS[fid]
         res["levers"][fid] = bench_interleave.interleaved({}, levers, fid, p["lever_seeds"], level=1)
 
+    load["fast_model"] = loadavg()
+    log(f"the fast model before #12's second round vs now, interleaved, level 1 (seeds {list(p['lever_seeds'])})")
+    old_fast = bench_interleave.FAST_BEFORE
+    res["fast_model"] = bench_interleave.interleaved(old_fast, {}, "fast", p["lever_seeds"], level=1)
+
     res["parallel"] = {}
     for fid in p["vec_fidelities"]:
         load[f"parallel_{fid}"] = loadavg()
@@ -211,6 +216,7 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         knots_per_cpu_hour_L1_fast=res["levers"]["fast"]["old_knots_per_cpu_hour"],
         speedup_levers_standard=res["levers"]["standard"]["speedup"],
         speedup_levers_fast=res["levers"]["fast"]["speedup"],
+        speedup_fast_model=res["fast_model"]["speedup"],
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
         training_steps_per_s_1env=res["training"]["layouts"]["1_envs"]["env_steps_per_s"],
         training_steps_per_s_2env=res["training"]["layouts"]["2_envs"]["env_steps_per_s"],

@@ -67,6 +67,13 @@ def print_tables(res: dict, console: Console | None = None):
                 f"{r['new_knots_per_cpu_hour']:.0f}",
             )
         con.print(lv)
+    fm = res.get("fast_model")
+    if fm:
+        con.print(
+            f"fast model, 20 segments at 0.2 ms -> now, interleaved, level 1, {len(fm['seeds'])} seed(s): "
+            f"{fm['speedup']:.3f}x less CPU per sim second; knots {fm['old_successes']}/{fm['episodes']} -> "
+            f"{fm['new_successes']}/{fm['episodes']}"
+        )
 
     p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median (min–max)")
     for c in ("fidelity", "DummyVecEnv(1)", "SubprocVecEnv(1)", "SubprocVecEnv(2)", "2 env / 1 env"):
