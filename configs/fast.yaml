@@ -12,5 +12,7 @@ env:
   sim:
     timestep: 4.0e-4
     frame_skip: 25
+    iterations: 100
+    ls_iterations: 50
   weaver:
     coupling_solref: 8.0e-4

@@ -319,14 +319,19 @@ class KnotEnvConfig:
 # (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
 # History (docs/model.md, "Fast fidelity"): at 16 yarn segments (1.9 mm chords) the knot held both pulls
 # but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
-# step at 0.4 ms and the standard 24 segments it verifies 92/100 at level 1 (standard: 96.5 %) and runs
-# 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with 20 segments: 81/100.
+# step at 0.4 ms and the standard 24 segments it verified 92/100 at level 1 (standard: 96.5 %), 91/100 with
+# the solver limits below, and runs 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with
+# 20 segments: 81/100.
 FAST_OVERRIDES: dict[str, Any] = {
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
     "sim.timestep": 4e-4,
     "sim.frame_skip": 25,  # the same 10 ms control period as standard
     "weaver.coupling_solref": 8e-4,  # 2 x the step: what MuJoCo's clamp makes of the standard 0.4 ms anyway
+    # Newton needs more room on the hard steps of the coarser step: with the standard 30 / 20, uniform random
+    # delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these the nine replayed 0 of 9
+    "sim.iterations": 100,
+    "sim.ls_iterations": 50,
 }
 
 
