@@ -27,6 +27,9 @@ def _model(over):
         ("fell.friction", 0.6, lambda m: m.geom_friction[:, 0]),
         ("sim.contact_solref", 0.003, lambda m: m.geom_solref[:, 0]),
         ("sim.noslip_iterations", 5, lambda m: np.array([m.opt.noslip_iterations])),
+        ("sim.impratio", 3.0, lambda m: np.array([m.opt.impratio])),
+        ("sim.iterations", 40, lambda m: np.array([m.opt.iterations])),
+        ("sim.ls_iterations", 30, lambda m: np.array([m.opt.ls_iterations])),
         ("yarn.armature", 3e-10, lambda m: m.dof_armature),
     ],
 )
