@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from knotenv.bench.interleave import FAST_BEFORE
+
 # Fast fidelity at 16 yarn segments (1.9 mm chords) and the standard 0.2 ms step: the scripted symmetric knot
 # holds both pulls but never seats on its warps (gap > task.max_gap), so it must fail as too loose.
-LOOSE_16 = {"yarn.segments": 16, "sim.timestep": 2e-4, "sim.frame_skip": 50, "weaver.coupling_solref": 4e-4}
+LOOSE_16 = {**FAST_BEFORE, "yarn.segments": 16}  # the fast model before #12's second round, 16 segments
 
 
 def ghiordes(
