@@ -35,6 +35,7 @@ ppo:
 eval:
   freq: 10000
   episodes: 4
+  n_envs: 2             # two processes: the training sub-envs idle while it runs
   fidelity: fast
 checkpoint:
   freq: 20000

@@ -14,5 +14,6 @@ env:
     frame_skip: 25
     iterations: 100
     ls_iterations: 50
+    noslip_phase: pull
   weaver:
     coupling_solref: 8.0e-4

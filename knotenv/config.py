@@ -217,6 +217,9 @@ class WeaverConfig:
     friction: float = F(0.3, 0.0, 2.0, "yarn–tool friction (finger pads, pusher comb; polished metal on wool)")
 
 
+NOSLIP_PHASES = ("always", "pull")
+
+
 @dataclass
 class SimConfig:
     """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
@@ -239,6 +242,13 @@ class SimConfig:
         (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
+    noslip_phase: str = F(
+        "always",
+        choices=NOSLIP_PHASES,
+        doc="crutch: when the noslip passes run: 'always', or 'pull' = only from when the env moves the weaver "
+        "clear for the pull test (clearing, settling, both pulls), where the released knot must not creep; "
+        "while the weaver holds the yarn, none. Noslip is 38 % of mj_step (docs/speed-levers.md)",
+    )
     impratio: float = F(
         1.0,
         1.0,
@@ -332,6 +342,9 @@ FAST_OVERRIDES: dict[str, Any] = {
     # delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these the nine replayed 0 of 9
     "sim.iterations": 100,
     "sim.ls_iterations": 50,
+    # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the
+    # knot 185/200 against 193/200, so standard keeps it always on (docs/speed-levers.md)
+    "sim.noslip_phase": "pull",
 }
 
 

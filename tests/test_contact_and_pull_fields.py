@@ -16,7 +16,8 @@ from tests.test_pulltest import _pull, _settled_knot
 
 
 def _model(over):
-    return Simulator(make_config(over, fidelity="fast")).model
+    # fast runs no noslip passes until the pull test (sim.noslip_phase): compare with them always on
+    return Simulator(make_config({"sim.noslip_phase": "always", **(over or {})}, fidelity="fast")).model
 
 
 @pytest.mark.parametrize(
@@ -73,3 +74,31 @@ def test_clear_lift_and_clear_time_set_the_clearing_motion():
     (z_lo, t_lo), (z_hi, t_hi) = final_arm_z({"task.clear_lift": 2e-3}), final_arm_z({"task.clear_time": 0.4})
     assert z_lo == pytest.approx(2e-3) and z_hi == pytest.approx(make_config().task.clear_lift)
     assert t_hi == pytest.approx(2 * t_lo, rel=0.05)
+
+
+def test_noslip_phase_pull_leaves_noslip_off_until_the_pull_test():
+    """'pull': no noslip passes while the weaver holds the yarn; the pull test turns them on; reset, off again."""
+    from tests.test_pulltest import _released
+
+    s = _released(cfg=make_config({"sim.noslip_phase": "pull"}, fidelity="fast"))
+    assert s.model.opt.noslip_iterations == 0
+    _pull(s)  # a draped yarn: no knot, but the test still switches noslip on first
+    assert s.model.opt.noslip_iterations == s.cfg.sim.noslip_iterations > 0
+    s.reset()
+    assert s.model.opt.noslip_iterations == 0
+    always = Simulator(make_config({"sim.noslip_phase": "always"}, fidelity="fast"))
+    assert always.model.opt.noslip_iterations == always.cfg.sim.noslip_iterations
+
+
+def test_noslip_phase_changes_the_scripted_trajectory():
+    """The field acts: the same 40 scripted steps differ with and without noslip while the weaver holds."""
+
+    def run(p):
+        env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={"sim.noslip_phase": p})
+        policy = load_policy("scripted-symmetric", env)
+        obs, _ = env.reset(seed=0)
+        for _ in range(40):
+            obs, *_ = env.step(policy.predict(obs)[0])
+        return obs
+
+    assert not np.allclose(run("always"), run("pull"), atol=1e-9)

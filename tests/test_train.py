@@ -298,3 +298,22 @@ def test_subproc_vec_env_gives_the_dummy_trajectories():
     finally:
         dummy.close()
         sub.close()
+
+
+def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monkeypatch):
+    """eval.n_envs=2: the periodic evaluation runs in two subprocesses and still records every episode."""
+    import knotenv.training.trainer as trainer
+
+    made = []
+    real = trainer.make_vec_env
+
+    def spy(cfg, n_envs, fidelity, randomize, seed, vec_env="dummy"):
+        made.append((n_envs, vec_env))
+        return real(cfg, n_envs, fidelity, randomize, seed, vec_env)
+
+    monkeypatch.setattr(trainer, "make_vec_env", spy)
+    over = {**TINY, "eval.episodes": 3, "eval.n_envs": 2, "checkpoint.freq": 0, "train.total_timesteps": 64}
+    trainer.train_model(resolve(CONFIGS / "default.yaml", over), tmp_path / "run")
+    assert made[1] == (2, "subproc")
+    with np.load(tmp_path / "run" / "eval" / "evaluations.npz") as d:
+        assert list(d["timesteps"]) == [0, 64] and d["successes"].shape == (2, 3)

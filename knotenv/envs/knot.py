@@ -379,6 +379,7 @@ class KnotEnv(gym.Env):
         sim, task = self.sim, self.cfg.task
         t0 = sim.time
         self._pull_start = t0
+        sim.noslip(True)  # from here on the released knot must not creep (sim.noslip_phase)
         ok = move_weaver_clear(sim, self.actuators, task)
         self._capture()
         if ok:

@@ -17,7 +17,8 @@ slower than ``max_creep`` (measured over the last ``creep_window``). The creep
 limit is what makes a finite pull meaningful: soft-friction creep of a few
 mm/s would carry any knot past 2 mm given enough time, and a knot still
 sliding when the pull ends has not been shown to hold. The actuators stay at
-their last targets throughout.
+their last targets throughout, and the noslip passes run (``sim.noslip_phase``
+may have left them off while the weaver held the yarn).
 ``on_step`` (optional) is called with the simulator after every ``frame_skip``
 physics steps of the pull (while it is stable), e.g. to record the pull; it must
 only read the simulation.
@@ -84,6 +85,7 @@ def pull_test(
         w = sim.warp_points()
         return observe_knot(sim.yarn_points(), w[tl], w[tr], fell, knot_radius)
 
+    sim.noslip(True)  # exact Coulomb friction while the knot is judged, whatever sim.noslip_phase
     t0 = sim.time
     before = state()
     if before.knot_class == "none":

@@ -118,8 +118,13 @@ class Simulator:
         for eq_id, *_ in self.grasps.values():
             d.eq_active[eq_id] = 0
         self._present_pile()
+        self.noslip(self.cfg.sim.noslip_phase == "always")
         mujoco.mj_forward(m, d)
         self.unstable = False
+
+    def noslip(self, on: bool):
+        """Run ``sim.noslip_iterations`` noslip passes per step (``True``) or none; see ``sim.noslip_phase``."""
+        self.model.opt.noslip_iterations = self.cfg.sim.noslip_iterations if on else 0
 
     def place_neighbour_knot(self, points: np.ndarray | None, rgba=None, collide: np.ndarray | None = None):
         """The previous knot of the row as static yarn along ``points`` (world metres), or none (``None``);

@@ -139,6 +139,13 @@ class EvalSection:
 
     freq: int = F(10_000, 0, BIG, "env steps (over all sub-envs) between evaluations; 0 = off")
     episodes: int = F(4, 1, 10**4)
+    n_envs: int = F(
+        1,
+        1,
+        64,
+        "sub-envs the episodes are shared out over, each in its own process when > 1 (SubprocVecEnv); the "
+        "training sub-envs idle while an evaluation runs, so 2 fill 2 cores",
+    )
     fidelity: str = F("fast", choices=FIDELITIES)
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     deterministic: bool = F(True)

@@ -198,7 +198,9 @@ def _make_envs(cfg: TrainConfig, seed: int):
     venv = make_vec_env(cfg, t.n_envs, t.fidelity, t.randomize, seed, t.vec_env)
     eval_env = None
     if cfg.eval.freq > 0:
-        eval_env = make_vec_env(cfg, 1, cfg.eval.fidelity, cfg.eval_randomize, seed + EVAL_SEED_OFFSET, "dummy")
+        e = cfg.eval
+        vec = "subproc" if e.n_envs > 1 else "dummy"
+        eval_env = make_vec_env(cfg, e.n_envs, e.fidelity, cfg.eval_randomize, seed + EVAL_SEED_OFFSET, vec)
     return venv, eval_env
 
 
