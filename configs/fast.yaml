@@ -10,10 +10,10 @@ env:
     target_segments: 3
     neighbour_segments: 1
   sim:
-    timestep: 4.0e-4
-    frame_skip: 25
+    timestep: 6.25e-4
+    frame_skip: 16
     iterations: 100
     ls_iterations: 50
     noslip_phase: pull
   weaver:
-    coupling_solref: 8.0e-4
+    coupling_solref: 1.25e-3

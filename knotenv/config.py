@@ -331,20 +331,22 @@ class KnotEnvConfig:
 # but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
 # step at 0.4 ms and the standard 24 segments it verified 92/100 at level 1 (standard: 96.5 %), 91/100 with
 # the solver limits below, and runs 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with
-# 20 segments: 81/100.
+# 20 segments: 81/100. Then noslip only for the pull and a 0.625 ms step: 99/100.
 FAST_OVERRIDES: dict[str, Any] = {
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
-    "sim.timestep": 4e-4,
-    "sim.frame_skip": 25,  # the same 10 ms control period as standard
-    "weaver.coupling_solref": 8e-4,  # 2 x the step: what MuJoCo's clamp makes of the standard 0.4 ms anyway
-    # Newton needs more room on the hard steps of the coarser step: with the standard 30 / 20, uniform random
-    # delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these the nine replayed 0 of 9
-    "sim.iterations": 100,
-    "sim.ls_iterations": 50,
     # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the
     # knot 185/200 against 193/200, so standard keeps it always on (docs/speed-levers.md)
     "sim.noslip_phase": "pull",
+    # with noslip off while the weaver holds the yarn, the step could grow: L1 at 0.4 / 0.5 / 0.625 / 1 ms:
+    # 96 / 98 / 99 / 85 of 100; 0.625 ms is 1.43x less CPU per sim-s than 0.4 ms and soaks 0/200 unstable
+    "sim.timestep": 6.25e-4,
+    "sim.frame_skip": 16,  # the same 10 ms control period as standard
+    "weaver.coupling_solref": 1.25e-3,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
+    # Newton needs more room on the hard steps of the coarser step: at 0.4 ms with the standard 30 / 20, uniform
+    # random delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these 0 of the nine
+    "sim.iterations": 100,
+    "sim.ls_iterations": 50,
 }
 
 

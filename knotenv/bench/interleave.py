@@ -48,6 +48,7 @@ FAST_BEFORE = {
     "weaver.coupling_solref": 4e-4,
     "sim.iterations": 30,
     "sim.ls_iterations": 20,
+    "sim.noslip_phase": "always",
 }
 
 
