@@ -79,3 +79,26 @@ def test_the_pile_handler_lets_go_when_pulled_harder_than_its_hold():
     assert not _pull_end0(hold=0.1, force=0.3)  # a finite clamp: the end slips out
     assert _pull_end0(hold=0.1, force=0.05)  # under its hold it keeps the end
     assert _pull_end0(hold=0.0, force=0.3)  # 0: it never lets go
+
+
+def test_warp_points_and_tensions_read_every_warp_link():
+    """The one-matrix warp sampler gives each warp's link ends (resampled where a warp has fewer links),
+    and the tensions are the norms of each top pin's constraint force rows."""
+    import mujoco
+
+    s = Simulator(make_config())  # standard: 6-link target warps, 2-link neighbours
+    for _ in range(50):
+        mujoco.mj_step(s.model, s.data)
+    d, m = s.data, s.warp_points_m
+    pts = s.warp_points()
+    for k, g in enumerate(s.warp_geoms):
+        c, ax = d.geom_xpos[g], d.geom_xmat[g][:, 2::3] * s.warp_signs[k] * s.model.geom_size[g, 1][:, None]
+        ends = np.vstack([c - ax, c[-1:] + ax[-1:]])
+        src = np.linspace(0.0, 1.0, len(ends))
+        want = np.stack([np.interp(np.linspace(0.0, 1.0, m), src, ends[:, i]) for i in range(3)], axis=1)
+        np.testing.assert_allclose(pts[k], want, atol=1e-12)
+    assert len(s.warp_geoms[0]) < m - 1  # a resampled neighbour warp was checked
+    rows = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    want = [np.linalg.norm(d.efc_force[rows][d.efc_id[rows] == eq]) for eq in s.pin_eqs]
+    np.testing.assert_allclose(s.warp_tensions(), want, rtol=1e-12)
+    np.testing.assert_allclose(s.warp_tensions(), s.cfg.warp.tension, rtol=0.05)

@@ -406,3 +406,26 @@ def test_winding_symmetric_knot(n_points):
     assert abs(wl - 1) < 0.35 and abs(wr - 1) < 0.35
     rl, rr = winding_turns(yarn[::-1], left), winding_turns(yarn[::-1], right)
     assert rl == pytest.approx(-wl) and rr == pytest.approx(-wr)
+
+
+def test_a_prepared_warp_line_and_a_shared_tail_span_change_no_answer():
+    """The env converts each warp once (warp_line) and shares one tail_span; the answers are the same."""
+    from knotenv.knots.topology import TAIL_CLEARANCE, crossings, knot_span, n_tails_between, tail_span, warp_line
+
+    rng = np.random.default_rng(3)
+    left, right = warps(2e-3, m=7)
+    left[:, :2] += 1e-4 * rng.standard_normal((7, 2))  # bent warps, given top to bottom
+    left, right = left[::-1], right[::-1]
+    lines = warp_line(left), warp_line(right)
+    assert np.all(np.diff(lines[0].z) > 0)
+    for kind in ("sym", "asym", "drape"):
+        yarn = knot(kind, n_points=48, noise=0.05)
+        span = tail_span(yarn, left, right, TAIL_CLEARANCE)
+        assert crossings(yarn, *lines, tail_clearance=TAIL_CLEARANCE, span=span) == crossings(
+            yarn, left, right, tail_clearance=TAIL_CLEARANCE
+        )
+        assert knot_span(yarn, *lines, span=span) == knot_span(yarn, left, right)
+        assert n_tails_between(yarn, *lines, TAIL_CLEARANCE, span=span) == n_tails_between(
+            yarn, left, right, TAIL_CLEARANCE
+        )
+        assert analyze(yarn, *lines, span=span) == analyze(yarn, left, right)

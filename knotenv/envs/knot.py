@@ -334,7 +334,9 @@ class KnotEnv(gym.Env):
         w = self._snap["warps"]
         tl, tr = self.sim.target_warps
         c = self.cfg
-        return knot_gap(self._snap["yarn"], w[tl], w[tr], c.yarn.radius, c.warp.radius)
+        k = self._knot  # observed from the same snapshot, except after the pull test (its own last state)
+        span = k.span if k is not None and self._pull is None else None
+        return knot_gap(self._snap["yarn"], w[tl], w[tr], c.yarn.radius, c.warp.radius, span=span)
 
     def _check_failure(self) -> str | None:
         snap = self._snap

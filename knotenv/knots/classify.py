@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from knotenv.knots import catalog
-from knotenv.knots.topology import TAIL_CLEARANCE, crossings, n_tails_between, winding_turns
+from knotenv.knots.topology import TAIL_CLEARANCE, crossings, n_tails_between, tail_span, warp_line, winding_turns
 
 
 def classify(
@@ -18,11 +18,19 @@ def classify(
 
 
 def analyze(
-    yarn: np.ndarray, left_warp: np.ndarray, right_warp: np.ndarray, tail_clearance: float | None = TAIL_CLEARANCE
+    yarn: np.ndarray,
+    left_warp: np.ndarray,
+    right_warp: np.ndarray,
+    tail_clearance: float | None = TAIL_CLEARANCE,
+    *,
+    span: tuple[int, int] | None = None,
 ) -> dict:
-    """Class, reduced word (strings), wraps (L, R) and the tail condition."""
-    word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance)
-    n_between = n_tails_between(yarn, left_warp, right_warp, tail_clearance)
+    """Class, reduced word (strings), wraps (L, R) and the tail condition (``span``: the yarn's
+    :func:`~knotenv.knots.topology.tail_span` at ``tail_clearance``, if the caller has it)."""
+    left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
+    span = span or tail_span(yarn, left_warp, right_warp, tail_clearance)
+    word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance, span=span)
+    n_between = n_tails_between(yarn, left_warp, right_warp, tail_clearance, span=span)
     return {
         "knot_class": catalog.class_of(word, n_between),
         "word": [str(c) for c in word],

@@ -18,6 +18,7 @@ class KnotState:
     tails_between: bool
     center: np.ndarray  # mean of the yarn points near the target warps, m
     height: float  # centre height above the fell, m
+    span: tuple = ()  # (first, last) yarn point of the interlaced part (topology.knot_span)
 
 
 def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: float) -> np.ndarray:
@@ -31,11 +32,14 @@ def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: f
 
 def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: float, radius: float) -> KnotState:
     """Class and word, and where the knot body (the interlaced part of the yarn) is."""
-    a = analyze(yarn, left, right)
-    i0, i1 = topology.knot_span(yarn, left, right)
+    left, right = topology.warp_line(left), topology.warp_line(right)
+    tails = topology.tail_span(yarn, left, right, topology.TAIL_CLEARANCE)  # shared by the three below
+    a = analyze(yarn, left, right, span=tails)
+    i0, i1 = topology.knot_span(yarn, left, right, span=tails)
     pts = knot_points(yarn[i0 : i1 + 1], left, right, radius)
     c = pts.mean(axis=0)
-    return KnotState(a["knot_class"], tuple(a["word"]), tuple(a["wraps"]), a["tails_between"], c, float(c[2] - fell_z))
+    word, wraps = tuple(a["word"]), tuple(a["wraps"])
+    return KnotState(a["knot_class"], word, wraps, a["tails_between"], c, float(c[2] - fell_z), (i0, i1))
 
 
 def knot_gap(
@@ -45,6 +49,7 @@ def knot_gap(
     yarn_radius: float,
     warp_radius: float,
     substeps: int = 8,
+    span: tuple[int, int] | None = None,
 ) -> float:
     """Largest yarn–warp surface gap at the knot's crossings, m (0 where the yarn lies on the warp).
 
@@ -52,9 +57,10 @@ def knot_gap(
     the projection onto the warp sheet (the x–z plane), the yarn's x crosses the warp's x. The gap
     there is the distance from the yarn centre-line to the warp axis minus both radii. A tight knot
     lies on its warps at every crossing, so the knot's gap is the largest of these. NaN without a
-    crossing.
+    crossing. ``span``: the knot span (:attr:`KnotState.span`) of this same yarn, if known.
     """
-    i0, i1 = topology.knot_span(yarn, left, right)
+    left, right = topology.warp_line(left), topology.warp_line(right)
+    i0, i1 = span or topology.knot_span(yarn, left, right)
     seg = yarn[i0 : i1 + 1]
     if len(seg) < 2:
         return float("nan")

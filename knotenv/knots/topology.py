@@ -113,11 +113,31 @@ def _points(a: np.ndarray) -> np.ndarray:
     return p
 
 
-def warp_xy(warp: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Warp x(z), y(z) at the given heights (linear, clamped to the ends)."""
+class WarpLine(NamedTuple):
+    """A warp centre-line sorted by height, ready for :func:`warp_xy` (from :func:`warp_line`)."""
+
+    z: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+def warp_line(warp) -> WarpLine:
+    """An (M, 3) warp polyline as a :class:`WarpLine`; a WarpLine is returned as it is.
+
+    Every function here takes either. One knot observation reads each warp a dozen times, so the
+    entry points convert once and pass the line on.
+    """
+    if isinstance(warp, WarpLine):
+        return warp
     w = _points(warp)
     w = w[np.argsort(w[:, 2], kind="stable")]
-    return np.interp(z, w[:, 2], w[:, 0]), np.interp(z, w[:, 2], w[:, 1])
+    return WarpLine(np.ascontiguousarray(w[:, 2]), np.ascontiguousarray(w[:, 0]), np.ascontiguousarray(w[:, 1]))
+
+
+def warp_xy(warp, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Warp x(z), y(z) at the given heights (linear, clamped to the ends)."""
+    w = warp_line(warp)
+    return np.interp(z, w.z, w.x), np.interp(z, w.z, w.y)
 
 
 def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> float:
@@ -136,7 +156,7 @@ def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> 
 TAIL_CLEARANCE = 2e-3  # m; a crossing this far in front of the warp, on a loose tail, is not interlaced
 
 
-def _tail_span(yarn: np.ndarray, left_warp, right_warp, clearance: float | None) -> tuple[int, int]:
+def tail_span(yarn: np.ndarray, left_warp, right_warp, clearance: float | None) -> tuple[int, int]:
     """Indices (first, last) of the yarn part that is in the knot: tails beyond it lie loose in front.
 
     Walking in from each end, the tail "comes out" of the knot at the first point that is
@@ -161,15 +181,19 @@ def crossings(
     right_warp: np.ndarray,
     reduce: bool = True,
     tail_clearance: float | None = None,
+    *,
+    span: tuple[int, int] | None = None,
 ) -> list[Crossing]:
     """Crossing word of ``yarn`` with the two warps in the front projection.
 
     With ``tail_clearance`` set, the loose tails (the parts beyond where each tail comes
     out of the knot, all further than ``tail_clearance`` in front of the warps) are left
-    out: a free end lying across the front of a warp is not interlaced with it.
+    out: a free end lying across the front of a warp is not interlaced with it. ``span``: that part's
+    :func:`tail_span`, when the caller has it already.
     """
     y = _points(yarn)
-    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
     y = y[a : b + 1]
     keys: list[np.ndarray] = []
     items: list[Crossing] = []
@@ -195,15 +219,22 @@ def crossings(
 
 
 def knot_span(
-    yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE
+    yarn: np.ndarray,
+    left_warp,
+    right_warp,
+    tail_clearance: float | None = TAIL_CLEARANCE,
+    *,
+    span: tuple[int, int] | None = None,
 ) -> tuple[int, int]:
     """Index range (first, last) of the yarn points that are interlaced with the warps.
 
     From the segment of the first crossing to the segment after the last one, within
-    the part of the yarn that is not loose tail. ``(0, N-1)`` when there is no crossing.
+    the part of the yarn that is not loose tail (``span``, its :func:`tail_span` if known). ``(0, N-1)``
+    when there is no crossing.
     """
     y = _points(yarn)
-    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
     seg = y[a : b + 1]
     idx = []
     for warp in (left_warp, right_warp):
@@ -215,9 +246,12 @@ def knot_span(
     return a + min(idx), min(len(y) - 1, a + max(idx) + 1)
 
 
-def n_tails_between(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = None) -> int:
+def n_tails_between(
+    yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = None, *, span: tuple[int, int] | None = None
+) -> int:
     y = _points(yarn)
-    a, b = _tail_span(y, left_warp, right_warp, tail_clearance)
+    left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
     ends = y[[a, b]]
     lx, _ = warp_xy(left_warp, ends[:, 2])
     rx, _ = warp_xy(right_warp, ends[:, 2])

@@ -25,6 +25,9 @@ _GRASP_SITES = {
 }
 
 
+_EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)  # an int: numpy compares with a pybind enum 20x slower
+
+
 class Simulator:
     """Owns one MjModel/MjData. ``dt`` is the control period (timestep × frame_skip)."""
 
@@ -95,6 +98,31 @@ class Simulator:
         fwd = np.vstack([c[1:] - c[:-1], c[-1:] - c[-2:-1]])
         self.yarn_signs = np.sign(np.sum(ax * fwd, axis=1))[:, None]
         self.warp_signs = [np.sign(d.geom_xmat[g][:, 8])[:, None] for g in self.warp_geoms]
+        self._warp_sampler()
+
+    def _warp_sampler(self):
+        """One matrix that takes every warp link's two end points to the (W, M) resampled centre-lines.
+
+        Warp k's links give n_k + 1 points (each link's lower end, then the top link's upper end); a warp
+        with fewer links than the target warps is linearly resampled to M points (``np.interp`` weights).
+        ``warp_points`` is then one gather and one product instead of a Python loop per warp.
+        """
+        g = np.concatenate(self.warp_geoms)
+        self._wg = g
+        self._wsign = np.concatenate(self.warp_signs)
+        self._whalf = self.model.geom_size[g, 1][:, None]
+        n_g, m = len(g), self.warp_points_m
+        t = np.linspace(0.0, 1.0, m)
+        w = np.zeros((self.n_warps * m, 2 * n_g))
+        o = 0
+        for k, geoms in enumerate(self.warp_geoms):
+            n = len(geoms)
+            cols = [*range(o, o + n), n_g + o + n - 1]  # lower ends, then the top link's upper end
+            s = np.linspace(0.0, 1.0, n + 1)
+            for j, c in enumerate(cols):
+                w[k * m : (k + 1) * m, c] = np.interp(t, s, np.eye(n + 1)[j])
+            o += n
+        self._wmat = w
 
     # ------------------------------------------------------------------ time and state
     @property
@@ -239,15 +267,12 @@ class Simulator:
         """
         hold = self.cfg.weaver.handler_hold
         d = self.data
-        if hold <= 0.0 or d.nefc == 0:
+        if hold <= 0.0 or d.nefc == 0 or not any(d.eq_active[eq] for eq in self.handlers.values()):
             return
-        sel = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        ids, f = d.efc_id[: d.nefc][sel], d.efc_force[: d.nefc][sel]
+        force = self.equality_forces()
         for eq in self.handlers.values():
-            if d.eq_active[eq]:
-                rows = f[ids == eq]
-                if len(rows) and float(np.linalg.norm(rows)) > hold:
-                    d.eq_active[eq] = 0
+            if d.eq_active[eq] and force[eq] > hold:
+                d.eq_active[eq] = 0
 
     def _in_jaw(self, eq_id: int, delta: np.ndarray, cap: float) -> bool:
         """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
@@ -275,19 +300,9 @@ class Simulator:
     def warp_points(self) -> np.ndarray:
         """(W, M, 3) warp centre-lines, bottom to top, each resampled to M points."""
         d = self.data
-        out = np.empty((self.n_warps, self.warp_points_m, 3))
-        t = np.linspace(0.0, 1.0, self.warp_points_m)
-        for k, g in enumerate(self.warp_geoms):
-            c = d.geom_xpos[g]
-            ax = d.geom_xmat[g][:, 2::3] * self.warp_signs[k]
-            h = self.model.geom_size[g, 1][:, None]
-            pts = np.vstack([c - ax * h, c[-1:] + ax[-1:] * h[-1:]])
-            if len(pts) == self.warp_points_m:
-                out[k] = pts
-            else:
-                s = np.linspace(0.0, 1.0, len(pts))
-                out[k] = np.stack([np.interp(t, s, pts[:, i]) for i in range(3)], axis=1)
-        return out
+        c = d.geom_xpos[self._wg]
+        ax = d.geom_xmat[self._wg][:, 2::3] * self._wsign * self._whalf
+        return (self._wmat @ np.vstack([c - ax, c + ax])).reshape(self.n_warps, self.warp_points_m, 3)
 
     def warp_tensions(self) -> np.ndarray:
         """(W,) tension of each warp, N: magnitude of the force at its top pin.
@@ -295,19 +310,18 @@ class Simulator:
         A static neighbour warp (``warp.neighbour_model='static'``) is rigid and has no pin: it reads as
         its configured tension (the pose's per-warp tension, else ``warp.tension``).
         """
-        d = self.data
-        sel = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        ids = d.efc_id[sel]
-        f = d.efc_force[sel]
-        out = np.zeros(self.n_warps)
-        for k, eq in enumerate(self.pin_eqs):
-            if self.static_warps[k]:
-                pt = self.pose.warp_tension
-                out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
-                continue
-            rows = f[ids == eq]
-            out[k] = float(np.linalg.norm(rows)) if len(rows) else 0.0
+        out = self.equality_forces()[self.pin_eqs]
+        for k in np.flatnonzero(self.static_warps):
+            pt = self.pose.warp_tension
+            out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
         return out
+
+    def equality_forces(self) -> np.ndarray:
+        """(neq,) magnitude of each equality constraint's force in the last step, N (0 when inactive)."""
+        d = self.data
+        sel = d.efc_type[: d.nefc] == _EQUALITY
+        f = d.efc_force[: d.nefc][sel]
+        return np.sqrt(np.bincount(d.efc_id[: d.nefc][sel], weights=f * f, minlength=self.model.neq))
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self.act_joint_qpos].copy()
