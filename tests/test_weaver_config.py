@@ -96,7 +96,7 @@ def test_the_spreader_crank_drives_both_jaws_and_spreads_both_target_warps():
     """One crank drives both jaws (thesis's double slider crank): the undriven right jaw follows the left, and
     both target warps move out by about the same amount. At MuJoCo's default 20 ms coupling the right jaw,
     which weighs a gram, is pushed back by its 15 N warp and only the left warp is spread: the test fails."""
-    jl, jr, dl, dr = _spread_both_jaws(BASE.weaver.coupling_solref)
+    jl, jr, dl, dr = _spread_both_jaws(make_config(fidelity="standard").weaver.coupling_solref)
     assert abs(jl - jr) < 0.05e-3, (jl, jr)
     assert dl > 0.3e-3 and dr > 0.3e-3 and abs(dl - dr) < 0.1e-3, (dl, dr)
     jl, jr, dl, dr = _spread_both_jaws(0.02)
