@@ -3,7 +3,7 @@
     python train.py --config configs/default.yaml
     python train.py --config configs/ppo_residual.yaml --total-timesteps 10000 train.randomize=2
     python train.py --resume runs/default-20250101-120000          # continue an interrupted run
-    python train.py --config configs/default.yaml --rerun final.rrd # record the final evaluation
+    python train.py --config configs/default.yaml --rerun final.rrd final_eval.workers=0 # record the final evaluation
 
 The config (YAML over the typed defaults of ``knotenv.training.config``, then
 the flags, then ``key=value`` overrides) is checked completely before anything

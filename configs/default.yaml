@@ -44,3 +44,5 @@ final_eval:
   fidelity: standard
   transfer: true
   baseline: scripted-symmetric
+  workers: 2            # the 30 final episodes on 2 local Ray workers (same episodes as in-process); with
+                        # --rerun add final_eval.workers=0 (recording runs in this process)

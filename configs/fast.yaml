@@ -6,6 +6,9 @@
 #   python -m knotenv.evaluate --config configs/fast.yaml ...
 # (tests/test_train.py checks it stays equal to fidelity="fast").
 env:
+  yarn:
+    joint_type: hinge_pair
+    segments: 28
   warp:
     target_segments: 3
     neighbour_segments: 1

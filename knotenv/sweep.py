@@ -28,6 +28,9 @@ from typing import Any
 from knotenv.configtree import ConfigError, F, apply_overrides, check_value, load_yaml, parse_kv
 
 KINDS = ("uniform", "loguniform", "choice")
+# Every trial's final evaluation runs in the trial's own process: a trial is one Tune task holding
+# sweep.cpus_per_trial CPUs, which has no room for Ray workers of its own (the main job's config has 2).
+TRIAL_OVERRIDES = {"final_eval.workers": 0}
 
 
 @dataclass
@@ -107,6 +110,12 @@ def load_sweep(path: str | Path, cli: list[str] | None = None) -> SweepConfig:
     clash = sorted(set(search) & set(overrides))
     if clash:
         raise ConfigError(f"{clash} are both searched and overridden; keep each key in one place")
+    if "final_eval.workers" in search or overrides.get("final_eval.workers", 0) != 0:
+        raise ConfigError(
+            "final_eval.workers must be 0 in a sweep: each trial is one Tune task and runs its final evaluation "
+            "in its own process"
+        )
+    overrides = {**TRIAL_OVERRIDES, **overrides}
     for corner in [{}, *_corners(search)]:
         try:
             resolve(*sec.base, overrides, corner)

@@ -11,6 +11,7 @@ from knotenv.sim import neighbour_knot as nk
 from knotenv.sim.common import FINGER, PUSHER, SPREADER, YARN
 from knotenv.sim.simulator import Simulator
 from policies.scripted import SymmetricKnotPolicy
+from tests.knot_poses import STANDARD_YARN
 
 ON = {"fell.neighbour_knot": True}
 
@@ -159,11 +160,13 @@ def _tie(env, seed, options=None):
 def test_a_neighbour_on_the_target_pair_itself_spoils_the_knot():
     """The geometry acts: the previous knot's shape moved onto this knot's own warps blocks the new knot.
 
-    With noslip passes on throughout, as at standard fidelity (the loom's). With fast's noslip only for the
-    pull (sim.noslip_phase), the soft friction lets the new yarn slide down past the compliant neighbour
-    and the knot seats anyway (docs/loom.md), so the fast model is no judge of neighbour contact.
+    With noslip passes on throughout and standard's 24 ball-joint yarn, as at standard fidelity (the loom's),
+    on fast's coarse warps and step. With fast's noslip only for the pull (sim.noslip_phase), the soft friction
+    lets the new yarn slide down past the compliant neighbour and the knot seats anyway, and so does fast's
+    28-segment hinge-pair yarn with noslip on (docs/loom.md): the fast model is no judge of neighbour contact.
     """
-    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={**ON, "sim.noslip_phase": "always"})
+    cfg = {**ON, **STANDARD_YARN, "sim.noslip_phase": "always"}
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=cfg)
     first = _tie(env, 0)
     assert first["is_success"], first["failure_reason"]
     assert first["knot_shape"].shape == (env.unwrapped.cfg.yarn.segments + 1, 3)

@@ -134,8 +134,8 @@ def test_fast_fidelity_keeps_yarn_self_contact():
 
 # The posed Persian knot was designed on the 16-segment chain that fast fidelity had until issue #11's
 # tightness fix; on the 20-segment chain this pose goes unstable in the pull (not investigated), so
-# its tests keep the chain they were posed on.
-PERSIAN_CFG = {"yarn.segments": 16}
+# its tests keep the chain they were posed on (ball joints: fast now has hinge pairs, singular at 16).
+PERSIAN_CFG = {"yarn.segments": 16, "yarn.joint_type": "ball"}
 
 
 def _settled_persian(**pose):

@@ -126,7 +126,7 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
 @pytest.mark.parametrize(
     "over,words",
     [
-        ({"train.ray_address": "auto"}, "only used with train.vec_env=ray"),
+        ({"train.ray_address": "auto", "final_eval.workers": 0}, "only used with train.vec_env=ray"),
         ({"train.ray_envs_per_actor": 2}, "only used with train.vec_env=ray"),
         ({"final_eval.workers": -1}, "final_eval.workers"),
         ({"train.vec_env": "ray", "train.ray_address": "nohost"}, "train.ray_address"),

@@ -55,6 +55,7 @@ def write(tmp_path, sweep=None, overrides=None, search=None) -> Path:
 def test_shipped_sweep_config_resolves():
     sc = load_sweep(ROOT / "configs" / "sweep_residual.yaml")
     assert sc.sweep.trials == 4 and sc.overrides["train.total_timesteps"] == 4096
+    assert sc.overrides["final_eval.workers"] == 0  # the base (the main job) has 2; a trial has no room for them
     assert set(sc.search) == {"residual.scale", "ppo.learning_rate", "ppo.ent_coef"}
 
 
@@ -68,6 +69,7 @@ def test_shipped_sweep_config_resolves():
         ({"search": {"ppo.ent_coef": {"normal": [0, 1]}}}, "uniform"),
         ({"search": {}}, "search is empty"),
         ({"overrides": {**TINY, "ppo.ent_coef": 0.0}}, "both searched and overridden"),
+        ({"overrides": {**TINY, "final_eval.workers": 2}}, "final_eval.workers must be 0 in a sweep"),
         ({"sweep": {"trials": 0}}, "sweep.trials"),
         ({"sweep": {"address": "nohost"}}, "sweep.address"),
         ({"sweep": {"base": ["nope.yaml"]}}, "nope.yaml"),

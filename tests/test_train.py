@@ -38,6 +38,7 @@ TINY = {
     "checkpoint.freq": 64,
     "final_eval.episodes": 1,
     "final_eval.fidelity": "fast",
+    "final_eval.workers": 0,  # in this process (the main job's 2 Ray workers cannot record --rerun)
     "env.task.time_limit": 0.5,
 }
 

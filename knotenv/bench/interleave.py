@@ -40,9 +40,10 @@ PRE_12 = {
 }
 
 # The fast model before issue #12's second round (20 yarn segments at the standard 0.2 ms step): ``old`` of the
-# bench's fast-model ratio, the fast defaults ``new`` (24 segments at 0.4 ms; docs/model.md, "Fast fidelity").
+# bench's fast-model ratio, the fast defaults ``new`` (docs/model.md, "Fast fidelity").
 FAST_BEFORE = {
     "yarn.segments": 20,
+    "yarn.joint_type": "ball",
     "sim.timestep": 2e-4,
     "sim.frame_skip": 50,
     "weaver.coupling_solref": 4e-4,
