@@ -9,24 +9,33 @@ from policies.scripted import AsymmetricKnotPolicy, Phase, SymmetricKnotPolicy
 from tests.knot_poses import LOOSE_16
 
 
-def run(env, policy, seed):
+def run(env, policy, seed, trace: list | None = None):
     obs, info = env.reset(seed=seed)
     while True:
         a, _ = policy.predict(obs)
         obs, r, te, tr, info = env.step(a)
+        if trace is not None:
+            trace.append(info)
         if te or tr:
             return info
 
 
 def test_scripted_symmetric_knot_at_level_0_fast_holds_the_pull_with_the_weaver_clear():
-    """Fast fidelity: the knot is symmetric at the pull, the weaver moved clear first, and it holds both pulls."""
+    """Fast fidelity: the knot is symmetric at the pull, the weaver moved clear first, and it holds both pulls.
+    Before the pull, each step's gap is given once the yarn has a knot class, and is None before."""
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
-    info = run(env, SymmetricKnotPolicy(env), 0)
+    trace = []
+    info = run(env, SymmetricKnotPolicy(env), 0, trace)
     pull = env.unwrapped._pull
     assert pull is not None and pull.class_before == "symmetric", info
     assert pull.holds, pull.reason
     assert np.isfinite(info["knot_gap"])
     assert info["pull_time"] > env.unwrapped.cfg.task.clear_time
+    before = trace[:-1]
+    unknotted = [i["knot_gap"] for i in before if i["knot_class"] == "none"]
+    knotted = [i["knot_gap"] for i in before if i["knot_class"] != "none"]
+    assert unknotted and knotted
+    assert all(g is None for g in unknotted) and all(isinstance(g, float) for g in knotted)
 
 
 def test_scripted_symmetric_knot_at_level_0_fast_succeeds_and_is_tight():

@@ -429,3 +429,38 @@ def test_a_prepared_warp_line_and_a_shared_tail_span_change_no_answer():
             yarn, left, right, TAIL_CLEARANCE
         )
         assert analyze(yarn, *lines, span=span) == analyze(yarn, left, right)
+
+
+def test_warps_sampled_once_at_the_yarn_points_change_no_answer():
+    """The env samples each warp once at the yarn's points (sample_warps) and passes them on: same answers."""
+    from knotenv.knots.state import knot_points
+    from knotenv.knots.topology import (
+        TAIL_CLEARANCE,
+        crossings,
+        knot_span,
+        n_tails_between,
+        sample_warps,
+        tail_span,
+        warp_line,
+    )
+
+    rng = np.random.default_rng(4)
+    left, right = warps(2e-3, m=7)
+    left[:, :2] += 1e-4 * rng.standard_normal((7, 2))
+    lines = warp_line(left), warp_line(right)
+    for kind in ("sym", "asym", "drape"):
+        yarn = knot(kind, n_points=48, noise=0.05)
+        at = sample_warps(yarn, *lines)
+        span = tail_span(yarn, *lines, TAIL_CLEARANCE)
+        assert tail_span(yarn, *lines, TAIL_CLEARANCE, at=at) == span
+        assert crossings(yarn, *lines, tail_clearance=TAIL_CLEARANCE, at=at) == crossings(
+            yarn, *lines, tail_clearance=TAIL_CLEARANCE
+        )
+        assert knot_span(yarn, *lines, at=at) == knot_span(yarn, *lines)
+        assert n_tails_between(yarn, *lines, TAIL_CLEARANCE, at=at) == n_tails_between(yarn, *lines, TAIL_CLEARANCE)
+        assert analyze(yarn, *lines, at=at) == analyze(yarn, *lines)
+        assert winding_turns(yarn, lines[0], xy=(at.lx, at.ly)) == winding_turns(yarn, lines[0])
+        i0, i1 = knot_span(yarn, *lines)
+        s = slice(i0, i1 + 1)
+        xy = ((at.lx[s], at.ly[s]), (at.rx[s], at.ry[s]))
+        assert np.array_equal(knot_points(yarn[s], *lines, 2.5e-3, xy=xy), knot_points(yarn[s], *lines, 2.5e-3))

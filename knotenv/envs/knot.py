@@ -46,6 +46,7 @@ replace the episode's own draw of the pitch, the warp offsets and the tensions.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import gymnasium as gym
@@ -329,6 +330,13 @@ class KnotEnv(gym.Env):
         tl, tr = self.sim.target_warps
         return observe_knot(self._snap["yarn"], w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
 
+    def _info_gap(self) -> float | None:
+        """``info["knot_gap"]``: the gap at the pull test's start once it ran; before, the current gap, or None
+        while the yarn has no knot class (no knot, no gap to judge, and no gap computed each step)."""
+        if self._pull is not None:
+            return float(self._gap_at_pull)
+        return None if self._knot.knot_class == "none" else float(self._knot_gap())
+
     def _knot_gap(self) -> float:
         """Largest yarn–warp surface gap at the knot's crossings (NaN without a crossing), m."""
         w = self._snap["warps"]
@@ -344,9 +352,7 @@ class KnotEnv(gym.Env):
             return "yarn dropped"
         if np.max(snap["tensions"]) > self.cfg.warp.break_tension:
             return "warp tension over break limit"
-        d = self.sim.data
-        held = any(snap["grasps"].values()) or any(d.eq_active[e] for e in self.sim.handlers.values())
-        if self._first_grasp is not None and not held and self._knot.knot_class == "none":
+        if self._first_grasp is not None and not self._held(snap["grasps"]) and self._knot.knot_class == "none":
             if self._loose_since is None:
                 self._loose_since = self.sim.time
             elif self.sim.time - self._loose_since >= LOOSE_TIME:
@@ -420,10 +426,10 @@ class KnotEnv(gym.Env):
         q = 2.0 * (s.joint_positions() - lo) / (hi - lo) - 1.0
         qd = s.joint_velocities() / (hi - lo) / 10.0
         yarn = self._snap["yarn"]
-        idx = np.linspace(0, len(yarn) - 1, t.yarn_keypoints).round().astype(int)
+        idx = _keypoints(len(yarn), t.yarn_keypoints)
         w = self._snap["warps"]
         tl, tr = s.target_warps
-        widx = np.linspace(0, w.shape[1] - 1, t.warp_keypoints).round().astype(int)
+        widx = _keypoints(w.shape[1], t.warp_keypoints)
         g = self._snap["grasps"]
         parts = [
             q,
@@ -483,7 +489,7 @@ class KnotEnv(gym.Env):
             "tails_between": bool(k.tails_between),
             "knot_holds": holds,
             "knot_height": float(k.height),
-            "knot_gap": float(self._gap_at_pull) if self._pull is not None else float(self._knot_gap()),
+            "knot_gap": self._info_gap(),
             "is_success": False,
             "unstable": bool(unstable),
             "sim_time": float(self.sim.time),
@@ -508,3 +514,11 @@ class KnotEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+@functools.cache
+def _keypoints(n: int, k: int) -> np.ndarray:
+    """Indices of ``k`` evenly spread points of ``n`` (the observation's keypoints; built once per size)."""
+    idx = np.linspace(0, n - 1, k).round().astype(int)
+    idx.flags.writeable = False
+    return idx

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,11 +22,12 @@ class KnotState:
     span: tuple = ()  # (first, last) yarn point of the interlaced part (topology.knot_span)
 
 
-def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: float) -> np.ndarray:
-    """Yarn points within ``radius`` (in xy) of either target warp at their height."""
+def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: float, *, xy=None) -> np.ndarray:
+    """Yarn points within ``radius`` (in xy) of either target warp at their height (``xy``: each warp's
+    (x, y) at these points, if known)."""
     near = np.zeros(len(yarn), dtype=bool)
-    for w in (left, right):
-        wx, wy = topology.warp_xy(w, yarn[:, 2])
+    for k, w in enumerate((left, right)):
+        wx, wy = topology.warp_xy(w, yarn[:, 2]) if xy is None else xy[k]
         near |= np.hypot(yarn[:, 0] - wx, yarn[:, 1] - wy) < radius
     return yarn[near] if near.any() else yarn
 
@@ -33,10 +35,12 @@ def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: f
 def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: float, radius: float) -> KnotState:
     """Class and word, and where the knot body (the interlaced part of the yarn) is."""
     left, right = topology.warp_line(left), topology.warp_line(right)
-    tails = topology.tail_span(yarn, left, right, topology.TAIL_CLEARANCE)  # shared by the three below
-    a = analyze(yarn, left, right, span=tails)
-    i0, i1 = topology.knot_span(yarn, left, right, span=tails)
-    pts = knot_points(yarn[i0 : i1 + 1], left, right, radius)
+    at = topology.sample_warps(yarn, left, right)  # each warp at each yarn point, once for all below
+    tails = topology.tail_span(yarn, left, right, topology.TAIL_CLEARANCE, at=at)  # shared by the three below
+    a = analyze(yarn, left, right, span=tails, at=at)
+    i0, i1 = topology.knot_span(yarn, left, right, span=tails, at=at)
+    s = slice(i0, i1 + 1)
+    pts = knot_points(yarn[s], left, right, radius, xy=((at.lx[s], at.ly[s]), (at.rx[s], at.ry[s])))
     c = pts.mean(axis=0)
     word, wraps = tuple(a["word"]), tuple(a["wraps"])
     return KnotState(a["knot_class"], word, wraps, a["tails_between"], c, float(c[2] - fell_z), (i0, i1))
@@ -64,16 +68,27 @@ def knot_gap(
     seg = yarn[i0 : i1 + 1]
     if len(seg) < 2:
         return float("nan")
-    t = np.linspace(0.0, 1.0, substeps, endpoint=False)
-    pts = (seg[:-1, None, :] * (1 - t)[None, :, None] + seg[1:, None, :] * t[None, :, None]).reshape(-1, 3)
-    pts = np.vstack([pts, seg[-1:]])
+    w0, w1 = _substep_weights(substeps)
+    pts = np.empty(((len(seg) - 1) * substeps + 1, 3))
+    pts[:-1] = (seg[:-1, None, :] * w0 + seg[1:, None, :] * w1).reshape(-1, 3)
+    pts[-1] = seg[-1]
     gaps = []
     for w in (left, right):
-        wx, wy = topology.warp_xy(w, pts[:, 2])
-        dx = pts[:, 0] - wx
-        for k in np.flatnonzero(np.sign(dx[:-1]) != np.sign(dx[1:])):
-            j = k if abs(dx[k]) < abs(dx[k + 1]) else k + 1
-            gaps.append(float(np.hypot(dx[j], pts[j, 1] - wy[j])) - yarn_radius - warp_radius)
+        dx = pts[:, 0] - np.interp(pts[:, 2], w.z, w.x)
+        sx = np.sign(dx)
+        k = np.flatnonzero(sx[:-1] != sx[1:])
+        if k.size == 0:
+            continue
+        j = np.where(np.abs(dx[k]) < np.abs(dx[k + 1]), k, k + 1)  # the substep point nearer the warp line
+        wy = np.interp(pts[j, 2], w.z, w.y)
+        gaps.extend((np.hypot(dx[j], pts[j, 1] - wy) - yarn_radius - warp_radius).tolist())
     if not gaps:
         return float("nan")
     return max(0.0, max(gaps))
+
+
+@functools.cache
+def _substep_weights(substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Broadcast weights of a segment's start and end point at ``substeps`` evenly spaced fractions."""
+    t = np.linspace(0.0, 1.0, substeps, endpoint=False)
+    return (1 - t)[None, :, None], t[None, :, None]

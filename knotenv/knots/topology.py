@@ -140,14 +140,46 @@ def warp_xy(warp, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.interp(z, w.z, w.x), np.interp(z, w.z, w.y)
 
 
-def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> float:
-    """Signed turns of ``curve`` around ``warp`` (CCW seen from +z positive)."""
+class WarpSamples(NamedTuple):
+    """Both target warps' x and y at the heights of one yarn's points (from :func:`sample_warps`).
+
+    One knot observation compares the yarn with each warp half a dozen times; the functions below take
+    ``at=`` these samples of the same yarn instead of interpolating each warp again (same numbers).
+    """
+
+    lx: np.ndarray
+    ly: np.ndarray
+    rx: np.ndarray
+    ry: np.ndarray
+
+
+def sample_warps(yarn: np.ndarray, left_warp, right_warp) -> WarpSamples:
+    z = _points(yarn)[:, 2]
+    (lx, ly), (rx, ry) = warp_xy(left_warp, z), warp_xy(right_warp, z)
+    return WarpSamples(lx, ly, rx, ry)
+
+
+def warp_x(warp, z: np.ndarray) -> np.ndarray:
+    """Warp x(z) alone (the x of :func:`warp_xy`)."""
+    w = warp_line(warp)
+    return np.interp(z, w.z, w.x)
+
+
+def warp_y(warp, z: np.ndarray) -> np.ndarray:
+    """Warp y(z) alone (the y of :func:`warp_xy`)."""
+    w = warp_line(warp)
+    return np.interp(z, w.z, w.y)
+
+
+def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False, *, xy=None) -> float:
+    """Signed turns of ``curve`` around ``warp`` (CCW seen from +z positive). ``xy``: the warp's (x, y) at the
+    curve's points, if known (open curves only)."""
     c = _points(curve)
     if closed:
         c = np.vstack([c, c[:1]])
     if len(c) < 2:
         return 0.0
-    wx, wy = warp_xy(warp, c[:, 2])
+    wx, wy = xy if xy is not None and not closed else warp_xy(warp, c[:, 2])
     ang = np.arctan2(c[:, 1] - wy, c[:, 0] - wx)
     da = (np.diff(ang) + np.pi) % (2.0 * np.pi) - np.pi
     return float(da.sum() / (2.0 * np.pi))
@@ -156,7 +188,9 @@ def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False) -> 
 TAIL_CLEARANCE = 2e-3  # m; a crossing this far in front of the warp, on a loose tail, is not interlaced
 
 
-def tail_span(yarn: np.ndarray, left_warp, right_warp, clearance: float | None) -> tuple[int, int]:
+def tail_span(
+    yarn: np.ndarray, left_warp, right_warp, clearance: float | None, *, at: WarpSamples | None = None
+) -> tuple[int, int]:
     """Indices (first, last) of the yarn part that is in the knot: tails beyond it lie loose in front.
 
     Walking in from each end, the tail "comes out" of the knot at the first point that is
@@ -166,9 +200,8 @@ def tail_span(yarn: np.ndarray, left_warp, right_warp, clearance: float | None) 
     if clearance is None:
         return 0, n - 1
     near = np.zeros(n, dtype=bool)
-    for warp in (left_warp, right_warp):
-        _, wy = warp_xy(warp, yarn[:, 2])
-        near |= yarn[:, 1] > wy - clearance
+    for warp, wy in ((left_warp, None if at is None else at.ly), (right_warp, None if at is None else at.ry)):
+        near |= yarn[:, 1] > (warp_y(warp, yarn[:, 2]) if wy is None else wy) - clearance
     idx = np.flatnonzero(near)
     if idx.size == 0:
         return 0, n - 1
@@ -183,22 +216,22 @@ def crossings(
     tail_clearance: float | None = None,
     *,
     span: tuple[int, int] | None = None,
+    at: WarpSamples | None = None,
 ) -> list[Crossing]:
     """Crossing word of ``yarn`` with the two warps in the front projection.
 
     With ``tail_clearance`` set, the loose tails (the parts beyond where each tail comes
     out of the knot, all further than ``tail_clearance`` in front of the warps) are left
     out: a free end lying across the front of a warp is not interlaced with it. ``span``: that part's
-    :func:`tail_span`, when the caller has it already.
+    :func:`tail_span`, when the caller has it already; ``at``: the warps sampled at this yarn's points.
     """
     y = _points(yarn)
     left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
-    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance, at=at)
     y = y[a : b + 1]
     keys: list[np.ndarray] = []
     items: list[Crossing] = []
-    for name, warp in (("L", left_warp), ("R", right_warp)):
-        wx, _ = warp_xy(warp, y[:, 2])
+    for name, warp, wx in _warps_x(left_warp, right_warp, y, at, a, b):
         d = y[:, 0] - wx
         pos = d >= 0.0  # a point exactly on the warp line counts as right of it
         idx = np.flatnonzero(pos[:-1] != pos[1:])
@@ -206,8 +239,7 @@ def crossings(
             continue
         t = d[idx] / (d[idx] - d[idx + 1])
         p = y[idx] + t[:, None] * (y[idx + 1] - y[idx])
-        _, wy = warp_xy(warp, p[:, 2])
-        for front, right in zip(p[:, 1] < wy, pos[idx + 1], strict=True):
+        for front, right in zip(p[:, 1] < warp_y(warp, p[:, 2]), pos[idx + 1], strict=True):
             side = "over" if front else "under"
             items.append(Crossing(name, side, RIGHTWARD if right else LEFTWARD))
         keys.append(idx + t)
@@ -225,6 +257,7 @@ def knot_span(
     tail_clearance: float | None = TAIL_CLEARANCE,
     *,
     span: tuple[int, int] | None = None,
+    at: WarpSamples | None = None,
 ) -> tuple[int, int]:
     """Index range (first, last) of the yarn points that are interlaced with the warps.
 
@@ -234,11 +267,10 @@ def knot_span(
     """
     y = _points(yarn)
     left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
-    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance, at=at)
     seg = y[a : b + 1]
     idx = []
-    for warp in (left_warp, right_warp):
-        wx, _ = warp_xy(warp, seg[:, 2])
+    for _, _, wx in _warps_x(left_warp, right_warp, seg, at, a, b):
         pos = seg[:, 0] - wx >= 0.0
         idx.extend(np.flatnonzero(pos[:-1] != pos[1:]).tolist())
     if not idx:
@@ -247,17 +279,32 @@ def knot_span(
 
 
 def n_tails_between(
-    yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = None, *, span: tuple[int, int] | None = None
+    yarn: np.ndarray,
+    left_warp,
+    right_warp,
+    tail_clearance: float | None = None,
+    *,
+    span: tuple[int, int] | None = None,
+    at: WarpSamples | None = None,
 ) -> int:
     y = _points(yarn)
     left_warp, right_warp = warp_line(left_warp), warp_line(right_warp)
-    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance)
+    a, b = span or tail_span(y, left_warp, right_warp, tail_clearance, at=at)
     ends = y[[a, b]]
-    lx, _ = warp_xy(left_warp, ends[:, 2])
-    rx, _ = warp_xy(right_warp, ends[:, 2])
+    if at is None:
+        lx, rx = warp_x(left_warp, ends[:, 2]), warp_x(right_warp, ends[:, 2])
+    else:
+        lx, rx = at.lx[[a, b]], at.rx[[a, b]]
     return int(np.count_nonzero((ends[:, 0] > lx) & (ends[:, 0] < rx)))
 
 
 def tails_between(yarn: np.ndarray, left_warp, right_warp, tail_clearance: float | None = TAIL_CLEARANCE) -> bool:
     """Both tails come out strictly between the warps in x (at their z)."""
     return n_tails_between(yarn, left_warp, right_warp, tail_clearance) == 2
+
+
+def _warps_x(left_warp, right_warp, seg: np.ndarray, at: WarpSamples | None, a: int, b: int):
+    """(name, warp, warp x at ``seg``'s points) for L and R; ``seg`` is the yarn's points ``a..b``."""
+    if at is None:
+        return (("L", left_warp, warp_x(left_warp, seg[:, 2])), ("R", right_warp, warp_x(right_warp, seg[:, 2])))
+    return (("L", left_warp, at.lx[a : b + 1]), ("R", right_warp, at.rx[a : b + 1]))
