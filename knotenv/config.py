@@ -326,8 +326,8 @@ class KnotEnvConfig:
     action: ActionConfig = field(default_factory=ActionConfig)
 
 
-# "fast" fidelity: coarser warps and a twice coarser step, the standard yarn, and yarn–yarn contact kept
-# (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
+# "fast" fidelity: coarser warps, a 3x coarser step, a yarn of more segments on hinge pairs, and yarn–yarn
+# contact kept (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
 # History (docs/model.md, "Fast fidelity"): at 16 yarn segments (1.9 mm chords) the knot held both pulls
 # but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
 # step at 0.4 ms and the standard 24 segments it verified 92/100 at level 1 (standard: 96.5 %), 91/100 with
