@@ -8,7 +8,7 @@
 env:
   yarn:
     joint_type: hinge_pair
-    segments: 28
+    segments: 26
   warp:
     target_segments: 3
     neighbour_segments: 1
@@ -16,6 +16,7 @@ env:
     timestep: 6.25e-4
     frame_skip: 16
     iterations: 100
+    tolerance: 1.0e-5
     ls_iterations: 50
     noslip_phase: pull
   weaver:

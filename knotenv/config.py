@@ -83,10 +83,11 @@ class YarnConfig:
     joint_type: str = F(
         "ball",
         choices=("ball", "hinge_pair"),
-        doc="speed lever (standard: off; fast: on, with 28 segments): 'hinge_pair' joins segments by two bending "
+        doc="speed lever (standard: off; fast: on, with 26 segments): 'hinge_pair' joins segments by two bending "
         "hinges (no twist DoF, 1 DoF fewer per joint) instead of a ball joint: L1 std 1.43x, but the three levers "
         "together cost the standard knot 13 points at level 1; at fast on 24 segments 1.43x and 93/100, on 28 "
-        "1.20x and 98/100 (docs/speed-levers.md); singular at 16 segments (a wrap bends > 90 deg per joint there)",
+        "1.20x and 98/100, on 26 with tolerance 1e-5 1.12x more and 98/100 (docs/speed-levers.md); singular at 16 "
+        "segments (a wrap bends > 90 deg per joint there)",
     )
 
 
@@ -236,7 +237,8 @@ class SimConfig:
         1e-8,
         1e-12,
         1e-2,
-        "solver tolerance (early exit); speed lever (off): 1e-5 is L1 std 1.32x, fast 1.06x (docs/speed-levers.md)",
+        "solver tolerance (early exit); speed lever (standard: off; fast: 1e-5, L1 98/100 with 26 hinge-pair "
+        "segments): 1e-5 is L1 std 1.32x, fast 1.05x (docs/speed-levers.md)",
     )
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
     contact_solimp: tuple = F(
@@ -334,11 +336,12 @@ class KnotEnvConfig:
 # the solver limits below, and runs 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with
 # 20 segments: 81/100. Then noslip only for the pull and a 0.625 ms step: 99/100.
 FAST_OVERRIDES: dict[str, Any] = {
-    # hinge-pair joints on 28 segments: 60 yarn DoF instead of 75 (24 ball joints), 1.20x less CPU per sim-s, L1
-    # 98/100 (ball, 24: 99/100); hinge pairs on the 24 segments were 1.43x but 93/100: a wrap bends too far per
-    # joint for two hinges in series (docs/speed-levers.md)
+    # hinge-pair joints: on 28 segments (60 yarn DoF instead of 75 on 24 ball joints) 1.20x less CPU per sim-s, L1
+    # 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per joint for two
+    # hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100 (docs/speed-levers.md)
     "yarn.joint_type": "hinge_pair",
-    "yarn.segments": 28,
+    "yarn.segments": 26,
+    "sim.tolerance": 1e-5,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
     # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the

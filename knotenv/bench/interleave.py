@@ -25,10 +25,12 @@ from policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
 # The speed levers of #12 switched on (docs/speed-levers.md): ``new`` of the bench's ratio, the defaults ``old``.
-# Off by default: together they cost the scripted knot 13 points at level 1 (89 % -> 76 %, 200 episodes each).
+# Off at standard: together they cost the scripted knot 13 points at level 1 (89 % -> 76 %, 200 episodes each).
 LEVERS = {
     "standard": {"sim.island": False, "sim.tolerance": 1e-5, "yarn.joint_type": "hinge_pair"},
-    "fast": {"sim.tolerance": 1e-5},
+    # fast has taken the tolerance and the hinge pairs (knotenv.config.FAST_OVERRIDES); island solving off is
+    # left: +1 %, and a posed knot of tests/test_pulltest.py went unstable with it
+    "fast": {"sim.island": False},
 }
 # The lever fields at their values before #12 (= the defaults now).
 PRE_12 = {
@@ -44,6 +46,7 @@ PRE_12 = {
 FAST_BEFORE = {
     "yarn.segments": 20,
     "yarn.joint_type": "ball",
+    "sim.tolerance": 1e-8,
     "sim.timestep": 2e-4,
     "sim.frame_skip": 50,
     "weaver.coupling_solref": 4e-4,
