@@ -1,7 +1,8 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
-# 80k env steps (PPO rounds up to 81920) at the measured 115 env steps/s with periodic evals (docs/training.md)
-# = 12 min, plus the final evaluation (10 episodes x 2 policies at standard fidelity + 10 at fast for the
-# transfer gap, 2.5 min). Measured once: 14.5 min on 2 idle cores; expect more on busy shared ones.
+# 80k env steps (PPO rounds up to 81920) at the measured 174 env steps/s with periodic evals (docs/training.md)
+# = 8 min, plus the final evaluation (10 episodes x 2 policies at standard fidelity + 10 at fast for the
+# transfer gap, 2 Ray workers: 1 min 50 s). Measured twice: 10 min 3 s and 9 min 57 s on 2 idle cores; expect
+# more on busy shared ones.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
