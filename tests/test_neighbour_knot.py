@@ -162,8 +162,9 @@ def test_a_neighbour_on_the_target_pair_itself_spoils_the_knot():
 
     With noslip passes on throughout and standard's 24 ball-joint yarn, as at standard fidelity (the loom's),
     on fast's coarse warps and step. With fast's noslip only for the pull (sim.noslip_phase), the soft friction
-    lets the new yarn slide down past the compliant neighbour and the knot seats anyway, and so does fast's
-    28-segment hinge-pair yarn with noslip on (docs/loom.md): the fast model is no judge of neighbour contact.
+    lets the new yarn slide down past the compliant neighbour and the knot seats anyway, and so does a
+    28-segment hinge-pair yarn with noslip on (measured before fast went to 26; docs/loom.md): the fast model
+    is no judge of neighbour contact.
     """
     cfg = {**ON, **STANDARD_YARN, "sim.noslip_phase": "always"}
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=cfg)
