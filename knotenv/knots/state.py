@@ -74,13 +74,13 @@ def knot_gap(
     pts[-1] = seg[-1]
     gaps = []
     for w in (left, right):
-        dx = pts[:, 0] - np.interp(pts[:, 2], w.z, w.x)
+        dx = pts[:, 0] - topology.warp_x(w, pts[:, 2])
         sx = np.sign(dx)
         k = np.flatnonzero(sx[:-1] != sx[1:])
         if k.size == 0:
             continue
         j = np.where(np.abs(dx[k]) < np.abs(dx[k + 1]), k, k + 1)  # the substep point nearer the warp line
-        wy = np.interp(pts[j, 2], w.z, w.y)
+        wy = topology.warp_y(w, pts[j, 2])
         gaps.extend((np.hypot(dx[j], pts[j, 1] - wy) - yarn_radius - warp_radius).tolist())
     if not gaps:
         return float("nan")

@@ -200,8 +200,9 @@ def tail_span(
     if clearance is None:
         return 0, n - 1
     near = np.zeros(n, dtype=bool)
-    for warp, wy in ((left_warp, None if at is None else at.ly), (right_warp, None if at is None else at.ry)):
-        near |= yarn[:, 1] > (warp_y(warp, yarn[:, 2]) if wy is None else wy) - clearance
+    wys = (warp_y(left_warp, yarn[:, 2]), warp_y(right_warp, yarn[:, 2])) if at is None else (at.ly, at.ry)
+    for wy in wys:
+        near |= yarn[:, 1] > wy - clearance
     idx = np.flatnonzero(near)
     if idx.size == 0:
         return 0, n - 1
