@@ -1,8 +1,9 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
-# 80k env steps (PPO rounds up to 81920) at the measured 174 env steps/s with periodic evals (docs/training.md)
-# = 8 min, plus the final evaluation (10 episodes x 2 policies at standard fidelity + 10 at fast for the
-# transfer gap, 2 Ray workers: 1 min 50 s). Measured twice: 10 min 3 s and 9 min 57 s on 2 idle cores; expect
-# more on busy shared ones.
+# 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
+# policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
+# during training by a nice-19 process). Measured on session 11's VM (docs/training.md): 13 min 48 s, of which
+# training 11 min 57 s at 114.2 env steps/s and the final evaluation 1 min 22 s (session 10's faster VM
+# trained at 173.5 env steps/s); expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
@@ -15,6 +16,8 @@ train:
   total_timesteps: 80000
   n_envs: 2
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
+  rollout: lockstep     # SB3's; async (knotenv/training/async_rollout.py) trains 1.3x faster here, but its 3 runs
+                        # learned worse (docs/training.md, "Async rollouts"), so it is not the main job's yet
   seed: 0
 residual:
   base: scripted-symmetric
@@ -45,5 +48,7 @@ final_eval:
   fidelity: standard
   transfer: true
   baseline: scripted-symmetric
-  workers: 2            # the 30 final episodes on 2 local Ray workers (same episodes as in-process); with
+  workers: 2            # the final episodes on 2 local Ray workers (same episodes as in-process); with
                         # --rerun add final_eval.workers=0 (recording runs in this process)
+  baseline_during_training: true  # the baseline's 10 standard episodes in a nice-19 process while the policy
+                        # trains, on the cores the lockstep sub-envs leave idle (same figures; not with --rerun)

@@ -29,8 +29,9 @@ from knotenv.configtree import ConfigError, F, apply_overrides, check_value, loa
 
 KINDS = ("uniform", "loguniform", "choice")
 # Every trial's final evaluation runs in the trial's own process: a trial is one Tune task holding
-# sweep.cpus_per_trial CPUs, which has no room for Ray workers of its own (the main job's config has 2).
-TRIAL_OVERRIDES = {"final_eval.workers": 0}
+# sweep.cpus_per_trial CPUs, which has no room for Ray workers of its own (the main job's config has 2),
+# nor for a background baseline evaluation beside its training.
+TRIAL_OVERRIDES = {"final_eval.workers": 0, "final_eval.baseline_during_training": False}
 
 
 @dataclass
@@ -114,6 +115,11 @@ def load_sweep(path: str | Path, cli: list[str] | None = None) -> SweepConfig:
         raise ConfigError(
             "final_eval.workers must be 0 in a sweep: each trial is one Tune task and runs its final evaluation "
             "in its own process"
+        )
+    if "final_eval.baseline_during_training" in search or overrides.get("final_eval.baseline_during_training"):
+        raise ConfigError(
+            "final_eval.baseline_during_training must be false in a sweep: a trial's CPUs have no room for a "
+            "background evaluation beside its training"
         )
     overrides = {**TRIAL_OVERRIDES, **overrides}
     for corner in [{}, *_corners(search)]:

@@ -56,6 +56,7 @@ def test_shipped_sweep_config_resolves():
     sc = load_sweep(ROOT / "configs" / "sweep_residual.yaml")
     assert sc.sweep.trials == 4 and sc.overrides["train.total_timesteps"] == 4096
     assert sc.overrides["final_eval.workers"] == 0  # the base (the main job) has 2; a trial has no room for them
+    assert sc.overrides["final_eval.baseline_during_training"] is False  # the main job's is on
     assert set(sc.search) == {"residual.scale", "ppo.learning_rate", "ppo.ent_coef"}
 
 
@@ -70,6 +71,10 @@ def test_shipped_sweep_config_resolves():
         ({"search": {}}, "search is empty"),
         ({"overrides": {**TINY, "ppo.ent_coef": 0.0}}, "both searched and overridden"),
         ({"overrides": {**TINY, "final_eval.workers": 2}}, "final_eval.workers must be 0 in a sweep"),
+        (
+            {"overrides": {**TINY, "final_eval.baseline_during_training": True}},
+            "final_eval.baseline_during_training must be false in a sweep",
+        ),
         ({"sweep": {"trials": 0}}, "sweep.trials"),
         ({"sweep": {"address": "nohost"}}, "sweep.address"),
         ({"sweep": {"base": ["nope.yaml"]}}, "nope.yaml"),

@@ -46,7 +46,7 @@ MODES = {
         pixel_steps=100,
         lever_seeds=(10000,),
         train_n_steps=256,
-        train_rollouts=1,
+        train_rollouts=2,  # the async rollouts of the main job start with the second
     ),
     "full": dict(
         runs=5,
@@ -62,7 +62,7 @@ MODES = {
         pixel_steps=300,
         lever_seeds=(10000, 10001, 10002, 10003),
         train_n_steps=None,  # the main job's own 1024 per sub-env
-        train_rollouts=2,
+        train_rollouts=3,
     ),
 }
 # per-run figures of an episode run that get a median/min/max summary
@@ -220,6 +220,7 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
         training_steps_per_s_1env=res["training"]["layouts"]["1_envs"]["env_steps_per_s"],
         training_steps_per_s_2env=res["training"]["layouts"]["2_envs"]["env_steps_per_s"],
+        training_async_vs_lockstep=res["training"].get("ratio_async_vs_lockstep"),
         memory_per_env_mb=mem["first_env_peak_mb"]["median"],
         pixels_extra_step_time_1x84=res["pixels"].get("extra_1x84"),
         duration_s=time.perf_counter() - t0,

@@ -90,15 +90,17 @@ def print_tables(res: dict, console: Console | None = None):
     tr = res.get("training")
     if tr:
         tt = Table(title=f"main-job training (configs/default.yaml, {tr['rollouts']} PPO rollout(s)), env steps/s")
-        for c in ("sub-envs", "vec env", "env steps", "wall s", "env steps/s"):
+        for c in ("sub-envs", "vec env", "rollout", "env steps", "wall s", "env steps/s", "after 1st rollout"):
             tt.add_column(c, justify="right")
         for blk in tr["layouts"].values():
             tt.add_row(
                 str(blk["n_envs"]),
                 blk["vec_env"],
+                blk.get("rollout", "lockstep"),
                 str(blk["env_steps"]),
                 f"{blk['wall_s']:.1f}",
                 f"{blk['env_steps_per_s']:.1f}",
+                f"{blk.get('env_steps_per_s_after_first_rollout', float('nan')):.1f}",
             )
         con.print(tt)
 

@@ -264,6 +264,7 @@ def evaluate(
     console=None,
     ray: str | None = None,
     workers: int | None = None,
+    precomputed: dict[str, dict] | None = None,
 ) -> dict:
     """Evaluate several policies side by side; print one table; optionally write the report as JSON.
 
@@ -271,9 +272,16 @@ def evaluate(
     when ``rerun`` is given). ``command`` is recorded verbatim (the CLI passes its argv); by default the
     equivalent CLI line is reconstructed. ``ray`` (``"local"``, ``"auto"`` or a cluster address) runs the
     episodes on ``workers`` Ray actors (default: one per cluster CPU) with the same per-episode results
-    (see :mod:`knotenv.distributed.ray_eval`).
+    (see :mod:`knotenv.distributed.ray_eval`). ``precomputed`` maps some of ``specs`` to their figures from an
+    earlier run of this harness with the same settings (e.g. a baseline evaluated while a policy trained,
+    :mod:`knotenv.training.baseline_job`); those policies are not played again and keep their place in the report.
     """
     specs = list(specs)
+    precomputed = dict(precomputed or {})
+    stray = sorted(set(precomputed) - set(specs))
+    if stray:
+        raise ValueError(f"precomputed figures for policies that are not evaluated: {stray}")
+    to_play = [s for s in specs if s not in precomputed]
     if not specs:
         raise ValueError("give at least one policy spec")
     dup = sorted({s for s in specs if specs.count(s) > 1})
@@ -294,15 +302,17 @@ def evaluate(
     envs, pols = [], []
     live = _LiveRecorder(recorder_cls, rerun, f"evaluate {env_id}") if rerun in RERUN_LIVE else None
     try:
-        for s in specs:
+        for s in to_play:
             envs.append(_make_env(env_id, randomize, fidelity, config))
             pols.append(load_policy(s, envs[-1], seed))
-        if ray is not None:
-            results = _run_ray(specs, env_id, episodes, seed, randomize, fidelity, config, ray, workers, progress)
+        if ray is not None and to_play:
+            results = _run_ray(to_play, env_id, episodes, seed, randomize, fidelity, config, ray, workers, progress)
         else:
             results = {}
             n_rec = episodes if rerun_episodes is None else min(rerun_episodes, episodes)
-            for s, tag, env, pol in zip(specs, _policy_tags(specs), envs, pols, strict=True):
+            tags = dict(zip(specs, _policy_tags(specs), strict=True))
+            for s, env, pol in zip(to_play, envs, pols, strict=True):
+                tag = tags[s]
                 factory = None
                 if live is not None:
                     factory = live.episode
@@ -321,7 +331,7 @@ def evaluate(
             "seed": seed,
             "config": config if not isinstance(config, Path) else str(config),
             "machine": machine_info(),
-            "policies": results,
+            "policies": {s: precomputed[s] if s in precomputed else results[s] for s in specs},
         }
         print_table(report, console=console)
         if json_out:

@@ -123,7 +123,9 @@ class ThroughputCallback(BaseCallback):
     """Env steps per wall second over the whole ``learn`` call (callbacks included).
 
     Also per CPU second (this process plus its children, e.g. SubprocVecEnv
-    workers): on a shared machine that is closer to what an idle core would do.
+    workers): on a shared machine that is closer to what an idle core would do; and per wall second after
+    the first rollout's end (``steps_per_s_after_first``: with ``train.rollout=async`` a new run's first
+    rollout steps in lockstep, knotenv/training/async_rollout.py).
     """
 
     def __init__(self):
@@ -135,11 +137,18 @@ class ThroughputCallback(BaseCallback):
         self.steps0 = 0
         self.steps_per_s = float("nan")
         self.wall_s = 0.0
+        self.first = None  # (num_timesteps, perf_counter) at the first rollout's end
+        self.steps_per_s_after_first = float("nan")
 
     def _on_training_start(self) -> None:
         self.t0 = time.perf_counter()
         self.c0 = _cpu_seconds()
         self.steps0 = self.model.num_timesteps
+        self.first = None
+
+    def _on_rollout_end(self) -> None:
+        if self.first is None:
+            self.first = (self.model.num_timesteps, time.perf_counter())
 
     def _on_step(self) -> bool:
         return True
@@ -150,6 +159,9 @@ class ThroughputCallback(BaseCallback):
         n = self.model.num_timesteps - self.steps0
         self.steps_per_s = n / self.wall_s if self.wall_s > 0 else float("nan")
         self.steps_per_cpu_s = n / self.cpu_s if self.cpu_s > 0 else float("nan")
+        if self.first is not None and self.model.num_timesteps > self.first[0]:
+            dt = time.perf_counter() - self.first[1]
+            self.steps_per_s_after_first = (self.model.num_timesteps - self.first[0]) / dt
 
 
 __all__ = ["AtomicCheckpointCallback", "SuccessEvalCallback", "ThroughputCallback", "per_call", "save_checkpoint"]

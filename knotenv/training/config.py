@@ -70,6 +70,13 @@ class RunSection:
         doc="dummy: in-process; subproc: one process per sub-env; ray: sub-envs in Ray actors (docs/scaling.md)",
         choices=("dummy", "subproc", "ray"),
     )
+    rollout: str = F(
+        "lockstep",
+        doc="PPO with vec_env=subproc only: lockstep = SB3's (every sub-env steps once per vector step, the "
+        "slowest sets the pace); async = each sub-env steps at its own pace into its own buffer column "
+        "(knotenv/training/async_rollout.py: no core idles while another sub-env runs its pull test)",
+        choices=("lockstep", "async"),
+    )
     ray_address: str = F(
         "local", doc="vec_env=ray or final_eval.workers > 0 only: local | auto | HOST:PORT of the head node"
     )
@@ -175,6 +182,12 @@ class FinalEvalSection:
         "with the same per-episode results",
     )
     rerun_episodes: int = F(0, 0, 10**5, "with --rerun: record only the first K episodes per policy; 0 = all")
+    baseline_during_training: bool = F(
+        False,
+        doc="play the baseline's episodes while the policy trains, in one background process at nice 19 "
+        "(they do not depend on the policy; the training sub-envs leave cores idle), so the final evaluation "
+        "plays only the policy: same episodes and figures (knotenv/training/baseline_job.py); not with --rerun",
+    )
 
 
 @dataclass
@@ -229,6 +242,11 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             raise ConfigError(f"ppo.n_steps * train.n_envs = {rollout} must be >= 2")
         if p.batch_size > rollout:
             raise ConfigError(f"ppo.batch_size={p.batch_size} must be <= ppo.n_steps * train.n_envs = {rollout}")
+    if t.rollout == "async" and (t.algo, t.vec_env, t.obs_mode, p.use_sde) != ("ppo", "subproc", "state", False):
+        raise ConfigError(
+            "train.rollout=async needs train.algo=ppo, train.vec_env=subproc, train.obs_mode=state and "
+            f"ppo.use_sde=false (got {t.algo}, {t.vec_env}, {t.obs_mode}, use_sde={p.use_sde})"
+        )
     if t.algo == "sac" and cfg.sac.batch_size > cfg.sac.buffer_size:
         raise ConfigError(f"sac.batch_size={cfg.sac.batch_size} must be <= sac.buffer_size={cfg.sac.buffer_size}")
     _check_ray(t, cfg.final_eval.workers)

@@ -16,6 +16,7 @@ from knotenv.config import ConfigError
 from knotenv.configtree import to_dict
 from knotenv.machine import versions
 from knotenv.training import run_dir as rd
+from knotenv.training.baseline_job import BaselineJob
 from knotenv.training.callbacks import (
     AtomicCheckpointCallback,
     SuccessEvalCallback,
@@ -41,10 +42,15 @@ def _cnn_kwargs(cfg: TrainConfig) -> dict:
     return {}
 
 
-def _algo_class(name: str):
+def _algo_class(t) -> type:
+    """The SB3 class of ``train.algo`` (PPO with ``train.rollout=async``: :class:`AsyncPPO`)."""
     from stable_baselines3 import PPO, SAC
 
-    return {"ppo": PPO, "sac": SAC}[name]
+    if t.algo == "ppo" and t.rollout == "async":
+        from knotenv.training.async_rollout import AsyncPPO
+
+        return AsyncPPO
+    return {"ppo": PPO, "sac": SAC}[t.algo]
 
 
 def _gamma(cfg: TrainConfig) -> float:
@@ -55,12 +61,10 @@ def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
     t = cfg.train
     common = {"tensorboard_log": tb_dir, "seed": t.seed, "device": t.device, "verbose": t.verbose}
     if t.algo == "ppo":
-        from stable_baselines3 import PPO
-
         p = cfg.ppo
         arch = list(p.net_arch)
         kw = {"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init, **_cnn_kwargs(cfg)}
-        return PPO(
+        return _algo_class(t)(
             POLICIES[t.obs_mode],
             venv,
             learning_rate=p.learning_rate,
@@ -149,8 +153,34 @@ def plot_learning_curve(npz_path: Path, png_path: Path, title: str) -> Path | No
     return png_path
 
 
-def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> dict[str, Any] | None:
-    """The harness on the trained policy and the baseline (``eval.json``); the transfer gap (``transfer.json``)."""
+def _final_settings(cfg: TrainConfig) -> dict[str, Any]:
+    """The harness settings of the final evaluation that every policy in it shares (not where it runs)."""
+    fe = cfg.final_eval
+    return {
+        "env_id": cfg.train.env_id,
+        "episodes": fe.episodes,
+        "seed": fe.seed,
+        "randomize": cfg.final_randomize,
+        "config": dict(cfg.env) or None,
+    }
+
+
+def start_baseline_job(cfg: TrainConfig, run: Path, rerun: str | None = None) -> BaselineJob | None:
+    """With ``final_eval.baseline_during_training``, start playing the baseline's final evaluation now
+    (none when there is no final evaluation or baseline, or when ``--rerun`` records the final evaluation)."""
+    fe = cfg.final_eval
+    if not fe.baseline_during_training or fe.episodes <= 0 or fe.baseline == "none" or rerun:
+        return None
+    return BaselineJob(run, fe.baseline, {**_final_settings(cfg), "fidelity": fe.fidelity})
+
+
+def final_evaluation(
+    cfg: TrainConfig, run: Path, rerun: str | None = None, baseline_job: BaselineJob | None = None
+) -> dict[str, Any] | None:
+    """The harness on the trained policy and the baseline (``eval.json``); the transfer gap (``transfer.json``).
+
+    With a ``baseline_job`` (:func:`start_baseline_job`) the baseline's figures come from it, not from
+    playing it again here."""
     fe = cfg.final_eval
     if fe.episodes <= 0:
         return None
@@ -158,17 +188,14 @@ def final_evaluation(cfg: TrainConfig, run: Path, rerun: str | None = None) -> d
 
     model = str(run / "model.zip")
     specs = [model] + ([fe.baseline] if fe.baseline != "none" else [])
-    common = {
-        "env_id": cfg.train.env_id,
-        "episodes": fe.episodes,
-        "seed": fe.seed,
-        "randomize": cfg.final_randomize,
-        "config": dict(cfg.env) or None,
-    }
+    common = _final_settings(cfg)
     if fe.workers > 0:
         common.update(ray=cfg.train.ray_address, workers=fe.workers)
     rec = {"rerun": rerun, "rerun_episodes": fe.rerun_episodes or None} if rerun else {}
-    report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", **rec, **common)
+    pre = {}
+    if baseline_job is not None and (fig := baseline_job.figures()) is not None:
+        pre[fe.baseline] = fig
+    report = evaluate(specs, fidelity=fe.fidelity, json_out=run / "eval.json", precomputed=pre, **rec, **common)
     out = {"eval": report}
     if fe.transfer and cfg.train.fidelity != fe.fidelity:
         at_train = evaluate([model], fidelity=cfg.train.fidelity, json_out=run / "eval_train_fidelity.json", **common)
@@ -242,7 +269,7 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
             venv.training = True
         elif cfg.normalize.obs or cfg.normalize.reward:
             raise ConfigError(f"--resume {run}: checkpoint {zip_path.name} has no VecNormalize stats next to it")
-        model = _algo_class(t.algo).load(str(zip_path), env=venv, device=t.device, tensorboard_log=tb)
+        model = _algo_class(t).load(str(zip_path), env=venv, device=t.device, tensorboard_log=tb)
         model.set_random_seed(seed)
         print(f"resuming {run} from {zip_path.name} at {model.num_timesteps} steps")
     else:
@@ -305,6 +332,7 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         "steps_per_s": meter.steps_per_s,
         "cpu_s": meter.cpu_s,
         "steps_per_cpu_s": meter.steps_per_cpu_s,
+        "steps_per_s_after_first_rollout": meter.steps_per_s_after_first,
         "vec_env": t.vec_env,
         "n_envs": t.n_envs,
     }
@@ -321,7 +349,15 @@ def run(
     info.update({"command": command, "versions": versions()})
     info.setdefault("segments", [])
     started = time.strftime("%Y-%m-%d %H:%M:%S")
-    model, segment = train_model(cfg, run, resume=resume, command=command)
+    if not resume:
+        run.mkdir(parents=True, exist_ok=True)
+    job = start_baseline_job(cfg, run, rerun) if run.is_dir() else None  # (train_model refuses a missing --resume)
+    try:
+        model, segment = train_model(cfg, run, resume=resume, command=command)
+    except BaseException:
+        if job is not None:
+            job.stop()
+        raise
     info["segments"].append({"started": started, "command": command, **segment})
     info["num_timesteps"] = int(model.num_timesteps)
     t = cfg.train
@@ -331,7 +367,7 @@ def run(
         f"{t.algo.upper()} {t.mode} {t.env_id} randomize={t.randomize} ({run.name})",
     )
     t0 = time.perf_counter()
-    result = final_evaluation(cfg, run, rerun=rerun)
+    result = final_evaluation(cfg, run, rerun=rerun, baseline_job=job)
     info["final_eval_wall_s"] = time.perf_counter() - t0
     if result is not None:
         info["success_rate"] = {k: v["success_rate"] for k, v in result["eval"]["policies"].items()}
@@ -342,4 +378,12 @@ def run(
     return info
 
 
-__all__ = ["build_model", "final_evaluation", "plot_learning_curve", "policy_meta", "run", "train_model"]
+__all__ = [
+    "build_model",
+    "final_evaluation",
+    "plot_learning_curve",
+    "policy_meta",
+    "run",
+    "start_baseline_job",
+    "train_model",
+]
