@@ -16,8 +16,8 @@ train:
   total_timesteps: 80000
   n_envs: 2
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
-  rollout: lockstep     # SB3's; async (knotenv/training/async_rollout.py) trains 1.3x faster here, but its 3 runs
-                        # learned worse (docs/training.md, "Async rollouts"), so it is not the main job's yet
+  rollout: lockstep     # SB3's; async (knotenv/training/async_rollout.py) trains 1.2-1.36x faster, but 2 of its 3
+                        # runs learned worse at fast (docs/training.md, "Async rollouts"): not the main job's yet
   seed: 0
 residual:
   base: scripted-symmetric
