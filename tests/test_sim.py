@@ -63,6 +63,31 @@ def test_instability_is_detected_not_raised():
     assert not sim.unstable and sim.step()
 
 
+def test_a_state_that_mujoco_resets_is_still_reported_unstable():
+    """MuJoCo replaces a NaN or huge qpos/qvel by qpos0 and warns; the reset state looks finite, the warning not."""
+    for field in ("qpos", "qvel"):
+        sim = Simulator(make_config(fidelity="fast"))
+        getattr(sim.data, field)[-1] = np.nan
+        assert not sim.step() and sim.unstable, field
+        assert np.isfinite(sim.data.qpos).all()  # what MuJoCo left: only the warning tells
+
+
+def test_equality_forces_follow_the_physics_stepped_outside_the_wrapper():
+    """``equality_forces`` is computed once per step; stepping ``mj_step`` directly must not leave it stale."""
+    import mujoco
+
+    sims = Simulator(make_config(fidelity="fast")), Simulator(make_config(fidelity="fast"))
+    for s in sims:
+        s.step()
+    first = sims[0].equality_forces().copy()  # read (and kept) after the wrapper's step
+    for s in sims:
+        for _ in range(20):
+            mujoco.mj_step(s.model, s.data)
+    after = sims[0].equality_forces()
+    assert not np.array_equal(first, after)
+    assert np.array_equal(after, sims[1].equality_forces())  # = a first reading of the same state
+
+
 def _pull_end0(hold: float, force: float, steps: int = 5) -> bool:
     """Pull yarn end 0 with ``force`` N in -y while the handler holds it; is the handler still holding?"""
     # fast's coarse warps with standard's 24 ball-joint yarn: a free end yanked at 0.3 N whips its joints past

@@ -418,6 +418,8 @@ def test_a_prepared_warp_line_and_a_shared_tail_span_change_no_answer():
     left, right = left[::-1], right[::-1]
     lines = warp_line(left), warp_line(right)
     assert np.all(np.diff(lines[0].z) > 0)
+    # a warp given bottom to top (as the simulator reads it) skips the sort: the same line
+    assert all(np.array_equal(a, b) for a, b in zip(warp_line(left[::-1]), lines[0], strict=True))
     for kind in ("sym", "asym", "drape"):
         yarn = knot(kind, n_points=48, noise=0.05)
         span = tail_span(yarn, left, right, TAIL_CLEARANCE)

@@ -228,9 +228,9 @@ class KnotEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a}")
-        if np.any(np.abs(a) > 1.0 + 1e-6):
+        if not (np.abs(a) <= 1.0 + 1e-6).all():  # false for NaN too: one test on the hot path, the reason below
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"action must be finite, got {a}")
             raise ValueError(f"action must lie in [-1, 1], got min {a.min():.3g} max {a.max():.3g}")
         ctrl = self.actions.ctrl(np.clip(a, -1.0, 1.0))
         self.sim.set_ctrl(ctrl)
@@ -448,7 +448,9 @@ class KnotEnv(gym.Env):
                 (learn_obs.ends_to_gap(s, w, site[2]) * 1e3).ravel(),
             ]
         obs = np.concatenate(parts).astype(np.float32)
-        return np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        if not np.isfinite(obs).all():  # (the rare case: one check instead of nan_to_num's every step)
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        return obs
 
     def _emit(self, state: np.ndarray, reset: bool = False):
         """The observation in ``obs_mode``: the state vector, or camera images with or instead of it."""

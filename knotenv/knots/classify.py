@@ -13,6 +13,7 @@ from knotenv.knots.topology import (
     n_tails_between,
     tail_span,
     warp_line,
+    winding_pair,
     winding_turns,
 )
 
@@ -41,10 +42,11 @@ def analyze(
     span = span or tail_span(yarn, left_warp, right_warp, tail_clearance, at=at)
     word = crossings(yarn, left_warp, right_warp, tail_clearance=tail_clearance, span=span, at=at)
     n_between = n_tails_between(yarn, left_warp, right_warp, tail_clearance, span=span, at=at)
-    lxy, rxy = (None, None) if at is None else ((at.lx, at.ly), (at.rx, at.ry))
     return {
         "knot_class": catalog.class_of(word, n_between),
         "word": [str(c) for c in word],
-        "wraps": (winding_turns(yarn, left_warp, xy=lxy), winding_turns(yarn, right_warp, xy=rxy)),
+        "wraps": (
+            (winding_turns(yarn, left_warp), winding_turns(yarn, right_warp)) if at is None else winding_pair(yarn, at)
+        ),
         "tails_between": n_between == 2,
     }

@@ -130,8 +130,11 @@ def warp_line(warp) -> WarpLine:
     if isinstance(warp, WarpLine):
         return warp
     w = _points(warp)
-    w = w[np.argsort(w[:, 2], kind="stable")]
-    return WarpLine(np.ascontiguousarray(w[:, 2]), np.ascontiguousarray(w[:, 0]), np.ascontiguousarray(w[:, 1]))
+    z = w[:, 2]
+    if not (z[1:] >= z[:-1]).all():  # a simulated warp comes bottom to top already: no sort needed
+        w = w[np.argsort(z, kind="stable")]
+    x, y, z = w.T.copy()  # one copy, three contiguous rows
+    return WarpLine(z, x, y)
 
 
 def warp_xy(warp, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +172,18 @@ def warp_y(warp, z: np.ndarray) -> np.ndarray:
     """Warp y(z) alone (the y of :func:`warp_xy`)."""
     w = warp_line(warp)
     return np.interp(z, w.z, w.y)
+
+
+def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
+    """:func:`winding_turns` of an open ``curve`` about both warps at once, from their samples ``at`` (same
+    numbers; one knot observation needs both, and one pass costs half as much)."""
+    c = _points(curve)
+    if len(c) < 2:
+        return 0.0, 0.0
+    ang = np.arctan2(c[:, 1] - np.stack((at.ly, at.ry)), c[:, 0] - np.stack((at.lx, at.rx)))
+    da = (np.diff(ang, axis=1) + np.pi) % (2.0 * np.pi) - np.pi
+    left, right = da.sum(axis=1) / (2.0 * np.pi)
+    return float(left), float(right)
 
 
 def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False, *, xy=None) -> float:

@@ -6,6 +6,8 @@ Knows nothing about rewards or observations; the task layer
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import mujoco
 import numpy as np
 
@@ -23,6 +25,15 @@ _GRASP_SITES = {
     "pile_0": ("weaver/pile_grip", "weaver/pile_jaw", "yarn/end0"),
     "pile_1": ("weaver/pile_grip", "weaver/pile_jaw", "yarn/end1"),
 }
+
+
+class _Views(NamedTuple):
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    geom_xpos: np.ndarray
+    geom_xmat: np.ndarray
+    eq_active: np.ndarray
 
 
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)  # an int: numpy compares with a pybind enum 20x slower
@@ -70,6 +81,7 @@ class Simulator:
         self.warp_points_m = cfg.warp.target_segments + 1
         self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
         self.static_warps = np.array([warps.is_static(cfg.warp, k) for k in range(self.n_warps)])
+        self._static_warp_ids = np.flatnonzero(self.static_warps).tolist()
         self.grasps = {}
         for eqname, _, _ in GRASPS:
             site, jaw, end = _GRASP_SITES[eqname]
@@ -81,12 +93,20 @@ class Simulator:
             )
         self._pile_eqs = {self.grasps["pile_0"][0], self.grasps["pile_1"][0]}
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
+        self._handler_eqs = list(self.handlers.values())
         self.neighbour_geoms = neighbour_knot.geom_ids(m)
         self._neighbour_collide = np.zeros(len(self.neighbour_geoms), bool)
         self.jaw_open = cfg.weaver.jaw_travel
         self.unstable = False
         self.max_qacc = cfg.sim.max_qacc
         self.ctrl_default = np.array([a.home for a in self.actuators])
+        d = self.data
+        # Views into MjData's fixed-size arrays and warning counters, made once: each attribute access builds a
+        # new numpy view, and the per-step reads below are a good part of the env's own time (docs/benchmarks.md).
+        self._views = _Views(d.qpos, d.qvel, d.qacc, d.geom_xpos, d.geom_xmat, d.eq_active)
+        w = mujoco.mjtWarning
+        self._bad_state = tuple(d.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
+        self._eq_forces, self._eq_forces_time = None, 0.0
         self.reset()
         self._calibrate_axes()
 
@@ -110,7 +130,7 @@ class Simulator:
         g = np.concatenate(self.warp_geoms)
         self._wg = g
         self._wsign = np.concatenate(self.warp_signs)
-        self._whalf = self.model.geom_size[g, 1][:, None]
+        self._wsign_half = self._wsign * self.model.geom_size[g, 1][:, None]
         n_g, m = len(g), self.warp_points_m
         t = np.linspace(0.0, 1.0, m)
         w = np.zeros((self.n_warps * m, 2 * n_g))
@@ -148,6 +168,7 @@ class Simulator:
         self._present_pile()
         self.noslip(self.cfg.sim.noslip_phase == "always")
         mujoco.mj_forward(m, d)
+        self._eq_forces = None
         self.unstable = False
 
     def noslip(self, on: bool):
@@ -163,6 +184,7 @@ class Simulator:
             np.zeros(n, bool) if points is None else (np.ones(n, bool) if collide is None else collide)
         )
         mujoco.mj_forward(self.model, self.data)
+        self._eq_forces = None
 
     def neighbour_knot_contacts(self, on: bool):
         """Switch the placed neighbour knot's contacts off (``False``) or back to how it was placed."""
@@ -205,6 +227,7 @@ class Simulator:
         self.model.eq_data[:] = state["eq_data"]
         mujoco.mj_setState(self.model, self.data, state["x"], self._STATE)
         mujoco.mj_forward(self.model, self.data)
+        self._eq_forces = None
         self.unstable = False
 
     # ------------------------------------------------------------------ stepping
@@ -215,41 +238,39 @@ class Simulator:
         """Advance ``n`` physics steps (default ``frame_skip``). Returns False if it went unstable."""
         if self.unstable:
             return False
-        m, d = self.model, self.data
         self.update_grasps()
-        for _ in range(self.frame_skip if n is None else n):
-            mujoco.mj_step(m, d)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip if n is None else n)
+        self._eq_forces = None
         if not self._finite():
             self.unstable = True
         return not self.unstable
 
     def _finite(self) -> bool:
-        d = self.data
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        """No bad-acceleration warning, finite state and |qacc| under ``sim.max_qacc`` after the last step."""
+        if any(w.number for w in self._bad_state):  # MuJoCo resets a bad state to qpos0, which then looks fine
             return False
-        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.abs(d.qacc).max() < self.max_qacc)
+        v = self._views
+        return bool(np.isfinite(v.qpos).all() and np.isfinite(v.qvel).all() and np.abs(v.qacc).max() < self.max_qacc)
 
     # ------------------------------------------------------------------ grasps
     def update_grasps(self):
         """Close a grasp when its jaw closes near the yarn end; open it when the jaw opens."""
         m, d = self.model, self.data
         cap = self.cfg.weaver.grip_capture
+        qpos, ga = self._views.qpos, self._views.eq_active
         for eq_id, site, jaw_q, end in self.grasps.values():
-            jaw = d.qpos[jaw_q]
-            if d.eq_active[eq_id]:
+            jaw = qpos[jaw_q]
+            if ga[eq_id]:
                 if jaw > 0.5 * self.jaw_open:
-                    d.eq_active[eq_id] = 0
+                    ga[eq_id] = 0
                 continue
             if jaw < 0.3 * self.jaw_open and self._in_jaw(eq_id, d.site_xpos[site] - d.site_xpos[end], cap):
-                yb = m.site_bodyid[end]
                 gb = m.site_bodyid[site]
                 m.eq_data[eq_id, 0:3] = m.site_pos[end]
                 p = d.site_xpos[end]
                 m.eq_data[eq_id, 3:6] = d.xmat[gb].reshape(3, 3).T @ (p - d.xpos[gb])
-                d.eq_active[eq_id] = 1
-                del yb
+                ga[eq_id] = 1
         # Hand-over: the pile handler lets go of an end once a knotting gripper holds it.
-        ga = d.eq_active
         self._release_overloaded_handlers()
         gl, gr = self.grasps["grasp_l"][0], self.grasps["grasp_r"][0]
         if ga[gl]:
@@ -266,13 +287,13 @@ class Simulator:
         Read from the constraint forces of the last physics step, once per env step.
         """
         hold = self.cfg.weaver.handler_hold
-        d = self.data
-        if hold <= 0.0 or d.nefc == 0 or not any(d.eq_active[eq] for eq in self.handlers.values()):
+        ga = self._views.eq_active
+        if hold <= 0.0 or not ga[self._handler_eqs].any() or self.data.nefc == 0:
             return
         force = self.equality_forces()
-        for eq in self.handlers.values():
-            if d.eq_active[eq] and force[eq] > hold:
-                d.eq_active[eq] = 0
+        for eq in self._handler_eqs:
+            if ga[eq] and force[eq] > hold:
+                ga[eq] = 0
 
     def _in_jaw(self, eq_id: int, delta: np.ndarray, cap: float) -> bool:
         """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
@@ -284,14 +305,15 @@ class Simulator:
         return float(np.linalg.norm(delta)) < cap
 
     def grasp_active(self) -> dict[str, bool]:
-        return {k: bool(self.data.eq_active[v[0]]) for k, v in self.grasps.items()}
+        active = self._views.eq_active
+        return {k: bool(active[v[0]]) for k, v in self.grasps.items()}
 
     # ------------------------------------------------------------------ accessors
     def yarn_points(self) -> np.ndarray:
         """(N+1, 3) yarn centre-line in world metres, from end 0 to end 1."""
-        d = self.data
-        c = d.geom_xpos[self.yarn_geoms]
-        ax = d.geom_xmat[self.yarn_geoms][:, 2::3] * self.yarn_signs  # capsule axis, in yarn order
+        v = self._views
+        c = v.geom_xpos[self.yarn_geoms]
+        ax = v.geom_xmat[self.yarn_geoms, 2::3] * self.yarn_signs  # capsule axis, in yarn order
         pts = np.empty((len(c) + 1, 3))
         pts[:-1] = c - ax * self.half_seg
         pts[-1] = c[-1] + ax[-1] * self.half_seg
@@ -299,9 +321,9 @@ class Simulator:
 
     def warp_points(self) -> np.ndarray:
         """(W, M, 3) warp centre-lines, bottom to top, each resampled to M points."""
-        d = self.data
-        c = d.geom_xpos[self._wg]
-        ax = d.geom_xmat[self._wg][:, 2::3] * self._wsign * self._whalf
+        v = self._views
+        c = v.geom_xpos[self._wg]
+        ax = v.geom_xmat[self._wg, 2::3] * self._wsign_half
         return (self._wmat @ np.vstack([c - ax, c + ax])).reshape(self.n_warps, self.warp_points_m, 3)
 
     def warp_tensions(self) -> np.ndarray:
@@ -311,17 +333,24 @@ class Simulator:
         its configured tension (the pose's per-warp tension, else ``warp.tension``).
         """
         out = self.equality_forces()[self.pin_eqs]
-        for k in np.flatnonzero(self.static_warps):
+        for k in self._static_warp_ids:
             pt = self.pose.warp_tension
             out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
         return out
 
     def equality_forces(self) -> np.ndarray:
-        """(neq,) magnitude of each equality constraint's force in the last step, N (0 when inactive)."""
+        """(neq,) magnitude of each equality constraint's force in the last step, N (0 when inactive).
+
+        Computed once per :meth:`step` (the grasp logic and the env's tension reading share it); read-only.
+        """
         d = self.data
-        sel = d.efc_type[: d.nefc] == _EQUALITY
-        f = d.efc_force[: d.nefc][sel]
-        return np.sqrt(np.bincount(d.efc_id[: d.nefc][sel], weights=f * f, minlength=self.model.neq))
+        if self._eq_forces is None or self._eq_forces_time != d.time:  # the time guards against outside mj_steps
+            sel = d.efc_type[: d.nefc] == _EQUALITY
+            f = d.efc_force[: d.nefc][sel]
+            self._eq_forces = np.sqrt(np.bincount(d.efc_id[: d.nefc][sel], weights=f * f, minlength=self.model.neq))
+            self._eq_forces.flags.writeable = False
+            self._eq_forces_time = d.time
+        return self._eq_forces
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self.act_joint_qpos].copy()
