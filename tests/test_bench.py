@@ -184,3 +184,26 @@ def test_levers_block_is_an_interleaved_ratio_at_level_1(quick):
         assert 0 <= r["old_successes"] <= r["episodes"]
         assert quick[f"speedup_levers_{fid}"] == r["speedup"]
         assert quick[f"knots_per_cpu_hour_L1_{fid}"] >= 0
+
+
+def test_rigid_weaver_copy_keeps_the_scene_state_without_the_weavers_dofs():
+    """The kinematic-weaver probe's model: same bodies where they were, no weaver joints, no actuators."""
+    import gymnasium as gym
+    import mujoco
+
+    from knotenv.bench.rigid_weaver import rigid_weaver_copy
+
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", randomize=1)
+    env.reset(seed=3)
+    for _ in range(30):
+        env.step(env.action_space.sample() * 0.3)
+    sim = env.unwrapped.sim
+    mujoco.mj_forward(sim.model, sim.data)
+    m2, d2 = rigid_weaver_copy(sim)
+    weaver_dofs = sum(1 for j in range(sim.model.njnt) if sim.model.joint(j).name.startswith("weaver/"))
+    assert weaver_dofs > 0 and m2.nv == sim.model.nv - weaver_dofs and m2.nu == 0
+    for g in range(m2.ngeom):  # every body, the weaver's included, where it was
+        name = m2.geom(g).name
+        if name:
+            assert np.allclose(d2.geom_xpos[g], sim.data.geom_xpos[sim.model.geom(name).id], atol=1e-9), name
+    env.close()
