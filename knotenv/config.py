@@ -348,10 +348,12 @@ FAST_OVERRIDES: dict[str, Any] = {
     # knot 185/200 against 193/200, so standard keeps it always on (docs/speed-levers.md)
     "sim.noslip_phase": "pull",
     # with noslip off while the weaver holds the yarn, the step could grow: L1 at 0.4 / 0.5 / 0.625 / 1 ms:
-    # 96 / 98 / 99 / 85 of 100; 0.625 ms is 1.43x less CPU per sim-s than 0.4 ms and soaks 0/200 unstable
-    "sim.timestep": 6.25e-4,
-    "sim.frame_skip": 16,  # the same 10 ms control period as standard
-    "weaver.coupling_solref": 1.25e-3,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
+    # 96 / 98 / 99 / 85 of 100 (24 ball-joint segments); 0.625 ms was 1.43x less CPU per sim-s than 0.4 ms. On the
+    # 26 hinge-pair segments, 0.625 / 0.833 / 0.909 / 1 ms: 98 / 98 / 98 / 97 of 100, and 0.833 ms is 1.20x less CPU
+    # per sim-s than 0.625 ms (0.909: 1.25x, 1 ms: 1.24x), soaking 0/200 unstable at levels 0-2 (docs/speed-levers.md)
+    "sim.timestep": 1 / 1200,
+    "sim.frame_skip": 12,  # the same 10 ms control period as standard
+    "weaver.coupling_solref": 1 / 600,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
     # Newton needs more room on the hard steps of the coarser step: at 0.4 ms with the standard 30 / 20, uniform
     # random delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these 0 of the nine
     "sim.iterations": 100,
