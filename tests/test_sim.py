@@ -4,7 +4,6 @@ import numpy as np
 
 from knotenv.config import make_config
 from knotenv.sim.simulator import Simulator
-from tests.knot_poses import STANDARD_YARN
 
 
 def test_dt_is_timestep_times_frame_skip():
@@ -90,9 +89,10 @@ def test_equality_forces_follow_the_physics_stepped_outside_the_wrapper():
 
 def _pull_end0(hold: float, force: float, steps: int = 5) -> bool:
     """Pull yarn end 0 with ``force`` N in -y while the handler holds it; is the handler still holding?"""
-    # fast's coarse warps with standard's 24 ball-joint yarn: a free end yanked at 0.3 N whips its joints past
-    # 90 deg, where fast's hinge pairs are singular and go unstable (docs/model.md); this checks the handler
-    cfg = make_config({"weaver.handler_hold": hold, **STANDARD_YARN}, fidelity="fast")
+    # the standard model: a free end yanked at 0.3 N whips its joints past 90 deg, where fast's hinge pairs are
+    # singular (docs/model.md), and at fast's 0.833 ms step the 24 ball joints go unstable too; this checks the
+    # handler, not that limit
+    cfg = make_config({"weaver.handler_hold": hold}, fidelity="standard")
     sim = Simulator(cfg)
     sim.set_ctrl(sim.ctrl_default)
     body = sim.model.site_bodyid[sim.model.site("yarn/end0").id]
