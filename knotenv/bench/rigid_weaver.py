@@ -104,9 +104,7 @@ def probe(fidelity: str, seed: int = 10000, level: int = 1) -> dict:
             m2, d2 = rigid_weaver_copy(sim)
             full, nv_full = step_cost(sim.model, sim.data)
             rigid, nv_rigid = step_cost(m2, d2)
-            rows.append(
-                {"step": i, "full_us": full * 1e6, "rigid_us": rigid * 1e6, "island_nv": [nv_full, nv_rigid]}
-            )
+            rows.append({"step": i, "full_us": full * 1e6, "rigid_us": rigid * 1e6, "island_nv": [nv_full, nv_rigid]})
         a, _ = policy.predict(obs)
         obs, _, te, tr, _ = env.step(a)
         if te or tr:
