@@ -16,8 +16,9 @@ train:
   total_timesteps: 80000
   n_envs: 2
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
-  rollout: lockstep     # SB3's; async (knotenv/training/async_rollout.py) trains 1.2-1.36x faster, but 2 of its 3
-                        # runs learned worse at fast (docs/training.md, "Async rollouts"): not the main job's yet
+  rollout: async        # knotenv/training/async_rollout.py: each sub-env gets its next action as soon as it answers
+                        # (an episode's last step holds the whole pull test); 1.23x SB3's lockstep in the main job
+                        # (156.9 vs 127.2 env steps/s), no difference in what 5 + 5 runs learned (docs/training.md)
   seed: 0
 residual:
   base: scripted-symmetric

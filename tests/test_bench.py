@@ -127,11 +127,13 @@ def test_training_block_is_the_main_jobs_config(quick):
     from knotenv.bench.training import main_job_config
 
     tr = quick["training"]
-    assert set(tr["layouts"]) == {"1_envs", "2_envs", "2_envs_async"}  # the main job's rollouts are lockstep
+    main = main_job_config(2, 1).train.rollout  # the main job's rollouts (async), and the other mode beside them
+    other = {"lockstep": "async", "async": "lockstep"}[main]
+    assert set(tr["layouts"]) == {"1_envs", "2_envs", f"2_envs_{other}"}
     for blk in tr["layouts"].values():
         assert blk["env_steps"] == blk["n_steps"] * blk["n_envs"] * tr["rollouts"]  # every rollout ran
         assert blk["vec_env"] == "subproc" and blk["env_steps_per_s"] > 0
-    assert tr["layouts"]["2_envs"]["rollout"] == "lockstep" and tr["layouts"]["2_envs_async"]["rollout"] == "async"
+    assert tr["layouts"]["2_envs"]["rollout"] == main and tr["layouts"][f"2_envs_{other}"]["rollout"] == other
     assert quick["training_async_vs_lockstep"] == tr["ratio_async_vs_lockstep"] > 0
     assert quick["training_steps_per_s_2env"] == tr["layouts"]["2_envs"]["env_steps_per_s"]
     cfg = main_job_config(2, 3, 128)

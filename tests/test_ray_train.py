@@ -22,7 +22,8 @@ from tests.test_train import TINY as TRAIN_TINY
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 # the training tests' tiny run, without periodic or final evaluation (these tests time and compare rollouts)
-TINY = {**TRAIN_TINY, "eval.freq": 0, "final_eval.episodes": 0}
+# (Ray's vec env steps in lockstep: the main job's async rollouts need SubprocVecEnv)
+TINY = {**TRAIN_TINY, "eval.freq": 0, "final_eval.episodes": 0, "train.rollout": "lockstep"}
 
 
 def _train_script():
@@ -136,7 +137,7 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
 )
 def test_bad_ray_training_config_is_refused(over, words):
     with pytest.raises(ConfigError, match=words):
-        resolve(CONFIGS / "default.yaml", over)
+        resolve(CONFIGS / "default.yaml", {"train.rollout": "lockstep", **over})
 
 
 def test_final_eval_workers_take_the_ray_address():

@@ -113,6 +113,7 @@ def _cfg(vec: str, steps: int, envs_per_actor: int = 0):
         "eval.freq": 0,
         "checkpoint.freq": 0,
         "final_eval.episodes": 0,
+        "train.rollout": "lockstep",  # the vec envs compared on the same footing (async needs subproc)
     }
     if vec == "ray":
         over["train.ray_envs_per_actor"] = envs_per_actor or 1

@@ -245,7 +245,8 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     if t.rollout == "async" and (t.algo, t.vec_env, t.obs_mode, p.use_sde) != ("ppo", "subproc", "state", False):
         raise ConfigError(
             "train.rollout=async needs train.algo=ppo, train.vec_env=subproc, train.obs_mode=state and "
-            f"ppo.use_sde=false (got {t.algo}, {t.vec_env}, {t.obs_mode}, use_sde={p.use_sde})"
+            f"ppo.use_sde=false (got {t.algo}, {t.vec_env}, {t.obs_mode}, use_sde={p.use_sde}); "
+            "for the others set train.rollout=lockstep (SB3's own)"
         )
     if t.algo == "sac" and cfg.sac.batch_size > cfg.sac.buffer_size:
         raise ConfigError(f"sac.batch_size={cfg.sac.batch_size} must be <= sac.buffer_size={cfg.sac.buffer_size}")
