@@ -1,9 +1,9 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured on session 11's VM (docs/training.md): 13 min 48 s, of which
-# training 11 min 57 s at 114.2 env steps/s and the final evaluation 1 min 22 s (session 10's faster VM
-# trained at 173.5 env steps/s); expect more on busy shared cores.
+# during training by a nice-19 process). Measured on session 12's VM (docs/training.md): 10 min 21 s, of which
+# training 8 min 42 s at 156.9 env steps/s (async rollouts; lockstep 127.2, 12 min 6 s in all) and the final
+# evaluation 1 min 17 s; expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
