@@ -1,9 +1,9 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured on session 12's VM (docs/training.md): 10 min 21 s, of which
-# training 8 min 42 s at 156.9 env steps/s (async rollouts; lockstep 127.2, 12 min 6 s in all) and the final
-# evaluation 1 min 17 s; expect more on busy shared cores.
+# during training by a nice-19 process). Measured on session 12's VM with idle cores (docs/training.md): 8 min
+# 35 s, of which training 7 min 6 s at 192.2 env steps/s (async rollouts; seed 1: 9 min 47 s; lockstep: 12 min
+# 6 s at 127.2) and the final evaluation 1 min 10 s; expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
@@ -18,7 +18,7 @@ train:
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
   rollout: async        # knotenv/training/async_rollout.py: each sub-env gets its next action as soon as it answers
                         # (an episode's last step holds the whole pull test); 1.23x SB3's lockstep in the main job
-                        # (156.9 vs 127.2 env steps/s), no difference in what 5 + 5 runs learned (docs/training.md)
+                        # (156.9 vs 127.2 env steps/s), no difference in what the ten main-job runs learned (docs/training.md)
   seed: 0
 residual:
   base: scripted-symmetric
