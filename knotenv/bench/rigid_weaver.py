@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
+from knotenv.atomic import write_json_atomic
 from knotenv.config import FIDELITIES
 from knotenv.sim.scene import build_scene
 
@@ -128,8 +129,6 @@ def main(argv=None) -> int:
         )
     print(f"summed over the states: x{r['ratio_summed']:.2f}")
     if args.json:
-        from knotenv.atomic import write_json_atomic
-
         write_json_atomic(args.json, r)
     return 0
 

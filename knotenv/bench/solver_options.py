@@ -18,6 +18,7 @@ import gymnasium as gym
 import mujoco
 
 import knotenv  # noqa: F401  (registers the env ids)
+from knotenv.atomic import write_json_atomic
 from knotenv.config import FIDELITIES
 
 STATE_STEPS = (60, 110, 150, 180)  # env steps of the scripted episode whose states are timed from
@@ -111,8 +112,6 @@ def main(argv=None) -> int:
     for row in r["variants"]:
         print(f"  {json.dumps(row['options']):32s} {row['steps_per_cpu_s']:8.0f}  x{row['ratio']:.2f}")
     if args.json:
-        from knotenv.atomic import write_json_atomic
-
         write_json_atomic(args.json, r)
     return 0
 
