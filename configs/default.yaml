@@ -18,7 +18,7 @@ train:
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
   rollout: async        # knotenv/training/async_rollout.py: each sub-env gets its next action as soon as it answers
                         # (an episode's last step holds the whole pull test); 1.23x SB3's lockstep in the main job
-                        # (156.9 vs 127.2 env steps/s), no difference in what the ten main-job runs learned (docs/training.md)
+                        # (156.9 vs 127.2 env steps/s); eleven main-job runs learned alike (docs/training.md)
   seed: 0
 residual:
   base: scripted-symmetric
