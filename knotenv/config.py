@@ -80,6 +80,22 @@ class YarnConfig:
     friction: float = F(0.45, 0.05, 2.0, "yarn–yarn sliding friction (wool on wool, docs/model.md)")
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
+    tail_segments: int = F(
+        0,
+        0,
+        16,
+        "speed lever: segments on each free tail, the yarn beyond the middle yarn.core_length, which are longer "
+        "than the core's (0: every segment the same length, yarn.length / yarn.segments). The wraps lie within "
+        "about +-8.3 mm of the yarn's middle at level 2, so only the core needs the short chords a tight wrap "
+        "does (docs/speed-levers.md)",
+    )
+    core_length: float = F(
+        0.02,
+        0.005,
+        0.06,
+        "with yarn.tail_segments > 0: length of the middle stretch of the yarn, split evenly into yarn.segments - "
+        "2 * yarn.tail_segments segments; each tail, (yarn.length - core_length) / 2, into yarn.tail_segments, m",
+    )
     joint_type: str = F(
         "ball",
         choices=("ball", "hinge_pair"),
@@ -374,11 +390,13 @@ def validate(cfg: KnotEnvConfig) -> KnotEnvConfig:
         raise ConfigError(f"warp.z_top - warp.z_bottom must be >= 0.02 m, got {w.z_top - w.z_bottom}")
     if not (cfg.fell.z_top + cfg.weaver.knot_height < w.z_top - 0.01):
         raise ConfigError("weaver.knot_height must leave >= 10 mm of warp above the knot; lower it or raise warp.z_top")
-    if y.length / y.segments < 1.5 * y.radius:
+    if y.tail_segments == 0 and y.length / y.segments < 1.5 * y.radius:
         raise ConfigError(
             f"yarn.segments={y.segments} too many for yarn.length={y.length}: segment length must be "
             f">= 1.5*yarn.radius; allowed [8, {int(y.length / (1.5 * y.radius))}]"
         )
+    if y.tail_segments > 0:
+        _check_graded_yarn(y)
     for name, imp in (
         ("sim.contact_solimp", cfg.sim.contact_solimp),
         ("fell.neighbour_knot_solimp", cfg.fell.neighbour_knot_solimp),
@@ -386,6 +404,25 @@ def validate(cfg: KnotEnvConfig) -> KnotEnvConfig:
         if len(imp) != 5:
             raise ConfigError(f"{name} must have 5 numbers")
     return cfg
+
+
+def _check_graded_yarn(y: YarnConfig) -> None:
+    """A yarn with longer tail segments: at least 4 core segments, and no segment shorter than 1.5 * radius."""
+    core = y.segments - 2 * y.tail_segments
+    if core < 4:
+        raise ConfigError(
+            f"yarn.tail_segments={y.tail_segments} leaves {core} of yarn.segments={y.segments} for the core; "
+            f"allowed [1, {(y.segments - 4) // 2}]"
+        )
+    if not y.core_length < y.length:
+        raise ConfigError(f"yarn.core_length={y.core_length} must be shorter than yarn.length={y.length}")
+    shortest = min(y.core_length / core, (y.length - y.core_length) / (2 * y.tail_segments))
+    if shortest < 1.5 * y.radius:
+        raise ConfigError(
+            f"yarn.core_length={y.core_length} with yarn.segments={y.segments} and yarn.tail_segments="
+            f"{y.tail_segments} gives a {shortest * 1e3:.2f} mm segment; each must be >= 1.5*yarn.radius "
+            f"= {1.5 * y.radius * 1e3:.2f} mm"
+        )
 
 
 def make_config(config: str | Path | dict | KnotEnvConfig | None = None, fidelity: str = "standard") -> KnotEnvConfig:

@@ -4,6 +4,7 @@ import numpy as np
 
 from knotenv.config import make_config
 from knotenv.sim.simulator import Simulator
+from knotenv.sim.yarn import segment_lengths
 
 
 def test_dt_is_timestep_times_frame_skip():
@@ -36,7 +37,8 @@ def test_yarn_points_run_from_end0_to_end1_along_the_presented_pile():
     assert pts.shape == (cfg.yarn.segments + 1, 3)
     assert pts[0, 0] < 0 < pts[-1, 0]  # end 0 presented on the left
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    assert np.allclose(seg, cfg.yarn.length / cfg.yarn.segments, rtol=1e-6)
+    assert np.allclose(seg, segment_lengths(cfg.yarn), rtol=1e-6)
+    assert np.isclose(seg.sum(), cfg.yarn.length)
     assert np.allclose(sim.site("yarn/end0"), pts[0]) and np.allclose(sim.site("yarn/end1"), pts[-1])
 
 

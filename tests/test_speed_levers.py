@@ -8,6 +8,7 @@ import pytest
 
 from knotenv.config import ConfigError, make_config
 from knotenv.sim.simulator import Simulator
+from knotenv.sim.yarn import segment_lengths
 
 
 def _sim(fidelity="standard", **kv):
@@ -36,8 +37,12 @@ def test_hinge_pair_yarn_drops_the_twist_dof_and_keeps_the_pose(fidelity):
     yarn_joints = [j for j in range(m.njnt) if m.joint(j).name.startswith("yarn/yj")]
     assert len(yarn_joints) == 2 * (n - 1)
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in yarn_joints)
-    k = ball.cfg.yarn.bending_stiffness / (ball.cfg.yarn.length / n)
-    np.testing.assert_allclose(m.jnt_stiffness[yarn_joints], k)
+    lengths = segment_lengths(ball.cfg.yarn)
+    k = ball.cfg.yarn.bending_stiffness / ((lengths[:-1] + lengths[1:]) / 2)  # k[t]: between segments t and t+1
+    by_joint = {m.joint(j).name: m.jnt_stiffness[j] for j in yarn_joints}
+    for j in [*range(n // 2), *range(n // 2 + 1, n)]:  # segment j's joint, toward the middle segment n // 2
+        t = j - 1 if j > n // 2 else j
+        assert by_joint[f"yarn/yj{j}_y"] == by_joint[f"yarn/yj{j}_z"] == pytest.approx(k[t], rel=1e-12)
     # The presented inverted U is reproduced as well as with ball joints.
     np.testing.assert_allclose(hinge.yarn_points(), ball.yarn_points(), atol=1e-9)
 

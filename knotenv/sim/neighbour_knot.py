@@ -30,18 +30,19 @@ CONTYPE, CONAFFINITY = KNOT, YARN | FINGER | SPREADER | PUSHER
 PARKED = (0.0, 0.0, -1.0)  # where switched-off capsules wait, far below the scene
 
 
-def build_neighbour_knot(n_segments: int, radius: float, length: float) -> mujoco.MjSpec:
-    """``n_segments`` capsules, each on its own mocap body, parked and switched off until :func:`place`.
+def build_neighbour_knot(lengths, radius: float) -> mujoco.MjSpec:
+    """One capsule per pile segment (``lengths``: theirs, m), each on its own mocap body, parked and switched off
+    until :func:`place`.
 
     Mocap bodies, not geoms moved inside one body: MuJoCo's broad and mid phase use bounding boxes that
     are computed at compile time in each body's frame, so a geom moved within its body would be culled
     where it was compiled. Moving a mocap body moves its box with it.
     """
     spec = mujoco.MjSpec()
-    half = length / n_segments / 2
-    for i in range(n_segments):
+    for i, length in enumerate(lengths):
         body = spec.worldbody.add_body(name=f"nk{i}", pos=list(PARKED), mocap=True)
-        g = body.add_geom(name=f"nk{i}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[radius, half, 0], rgba=RGBA["yarn"])
+        size = [radius, float(length) / 2, 0]
+        g = body.add_geom(name=f"nk{i}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=size, rgba=RGBA["yarn"])
         collision(g, CONTYPE, CONAFFINITY)
     return spec
 

@@ -74,10 +74,11 @@ def pose_yarn(model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, pr
         r_parent = set_joint(i, r_parent, -u[i])
 
 
-def inverted_u(length: float, n: int, half_width: float, bend_radius: float, center, yaw: float = 0.0) -> np.ndarray:
-    """(n+1, 3) points of an inverted U: a straight base of width 2*half_width along x, legs rising along +z."""
-    s = np.linspace(-length / 2, length / 2, n + 1)
-    pts = np.zeros((n + 1, 3))
+def inverted_u(nodes: np.ndarray, half_width: float, bend_radius: float, center, yaw: float = 0.0) -> np.ndarray:
+    """Points of an inverted U at arc positions ``nodes`` from its middle (a yarn's
+    :func:`~knotenv.sim.yarn.segment_nodes`): a straight base of width 2*half_width along x, legs rising along +z."""
+    s = np.asarray(nodes, dtype=float)
+    pts = np.zeros((len(s), 3))
     straight = half_width - bend_radius
     arc = np.pi / 2 * bend_radius
     for k, si in enumerate(s):

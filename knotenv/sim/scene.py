@@ -72,8 +72,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     s.attach(yarn.build_yarn(cfg.yarn, center=center, yaw=pose.yarn_yaw), prefix="yarn/", frame=s.worldbody.add_frame())
     s.attach(weaver.build_weaver(cfg.weaver, cfg.warp), prefix="weaver/", frame=s.worldbody.add_frame(pos=[0, 0, z0]))
     if cfg.fell.neighbour_knot:
-        y = cfg.yarn
-        nk = neighbour_knot.build_neighbour_knot(y.segments, cfg.fell.neighbour_knot_radius, y.length)
+        nk = neighbour_knot.build_neighbour_knot(yarn.segment_lengths(cfg.yarn), cfg.fell.neighbour_knot_radius)
         s.attach(nk, prefix=neighbour_knot.PREFIX, frame=s.worldbody.add_frame())
 
     n = cfg.yarn.segments

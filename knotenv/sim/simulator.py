@@ -16,7 +16,7 @@ from knotenv.sim import neighbour_knot, warps, weaver
 from knotenv.sim.actuators import describe
 from knotenv.sim.posing import inverted_u, pose_yarn
 from knotenv.sim.scene import GRASPS, ScenePose, build_scene
-from knotenv.sim.yarn import segment_length
+from knotenv.sim.yarn import segment_lengths, segment_nodes
 
 # Grasp equality -> (gripper site, gripper jaw joint, yarn end site)
 _GRASP_SITES = {
@@ -69,7 +69,7 @@ class Simulator:
             ]
         )
         self.yarn_signs = np.ones((n, 1))
-        self.half_seg = segment_length(cfg.yarn) / 2
+        self.half_seg = segment_lengths(cfg.yarn)[:, None] / 2  # (n, 1): each capsule's half length
         self.n_warps = 2 * cfg.warp.n_neighbours + 2
         self.target_warps = warps.target_indices(cfg.warp)
         self.warp_geoms = []
@@ -195,9 +195,7 @@ class Simulator:
         """Centre-line of the pile as the pile preparation system presents it (inverted U)."""
         c, w = self.cfg, self.cfg.weaver
         center = np.array([0.0, w.present_y, c.fell.z_top + w.knot_height]) + np.asarray(self.pose.yarn_offset)
-        return inverted_u(
-            c.yarn.length, c.yarn.segments, w.present_half_width, w.present_bend, center, self.pose.yarn_yaw
-        )
+        return inverted_u(segment_nodes(c.yarn), w.present_half_width, w.present_bend, center, self.pose.yarn_yaw)
 
     def _present_pile(self):
         """Shape the yarn and let the pile handler hold it at both ends and the middle."""
@@ -316,7 +314,7 @@ class Simulator:
         ax = v.geom_xmat[self.yarn_geoms, 2::3] * self.yarn_signs  # capsule axis, in yarn order
         pts = np.empty((len(c) + 1, 3))
         pts[:-1] = c - ax * self.half_seg
-        pts[-1] = c[-1] + ax[-1] * self.half_seg
+        pts[-1] = c[-1] + ax[-1] * self.half_seg[-1]
         return pts
 
     def warp_points(self) -> np.ndarray:

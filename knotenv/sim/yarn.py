@@ -1,10 +1,12 @@
 """Pile yarn builder: a chain of capsules on hinge pairs (or ball joints) with bending stiffness.
 
+Segments are all the same length, or (``yarn.tail_segments``) longer on the two free tails.
+
 The free joint sits on the middle segment and the chain grows in two
 branches, which keeps the kinematic tree shallow (better conditioned than a
 48-deep chain). Segment bodies are named ``seg{i}`` in yarn order, from end 0
 (presented on the weaver's left) to end 1. The yarn starts straight along +x.
-Joint stiffness is EI / segment length (discrete elastic rod).
+Joint stiffness is EI over the mean length of the two segments it joins (a discrete elastic rod).
 """
 
 from __future__ import annotations
@@ -18,48 +20,74 @@ from knotenv.config import YarnConfig
 from knotenv.sim.common import RGBA, YARN, YARN_AFFINITY, collision
 
 
-def segment_length(cfg: YarnConfig) -> float:
-    return cfg.length / cfg.segments
+def segment_lengths(cfg: YarnConfig) -> np.ndarray:
+    """(segments,) length of each segment in yarn order, m.
+
+    Uniform (``yarn.tail_segments`` 0), or graded: the middle ``yarn.core_length`` split evenly into
+    ``segments - 2 * tail_segments`` and each tail evenly into ``tail_segments`` longer ones. Only the core
+    wraps the warps, and a tight wrap needs short chords there (docs/speed-levers.md).
+    """
+    n, t = cfg.segments, cfg.tail_segments
+    if t == 0:
+        return np.full(n, cfg.length / n)
+    tail = (cfg.length - cfg.core_length) / (2 * t)
+    if tail <= 0.0:
+        raise ValueError(f"yarn.core_length={cfg.core_length} leaves no tail on a {cfg.length} m yarn")
+    out = np.full(n, cfg.core_length / (n - 2 * t))
+    out[:t] = out[n - t :] = tail
+    return out
 
 
-def segment_mass(cfg: YarnConfig) -> float:
-    """Scaled mass of one segment (real mass × ``mass_scale``)."""
-    return cfg.density * math.pi * cfg.radius**2 * segment_length(cfg) * cfg.mass_scale
+def segment_nodes(cfg: YarnConfig) -> np.ndarray:
+    """(segments + 1,) arc position of each segment's ends from the yarn's middle, m (-length/2 to +length/2)."""
+    if cfg.tail_segments == 0:
+        return np.linspace(-cfg.length / 2, cfg.length / 2, cfg.segments + 1)
+    s = np.concatenate([[0.0], np.cumsum(segment_lengths(cfg))])
+    return s - s[-1] / 2
+
+
+def segment_masses(cfg: YarnConfig) -> np.ndarray:
+    """Scaled mass of each segment (real mass × ``mass_scale``), kg."""
+    return cfg.density * math.pi * cfg.radius**2 * segment_lengths(cfg) * cfg.mass_scale
 
 
 def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
     n = cfg.segments
-    seg = segment_length(cfg)
-    mass = segment_mass(cfg)
+    lengths = segment_lengths(cfg).tolist()
+    masses = segment_masses(cfg).tolist()
     m = n // 2
-    k = cfg.bending_stiffness / seg
+
+    def k(i: int, j: int) -> float:
+        """Joint stiffness between segments i and j: EI over the joint's share of the two (a discrete rod)."""
+        return cfg.bending_stiffness / ((lengths[i] + lengths[j]) / 2)
+
     # Middle segment m spans [P_m, P_m+1]; place it so the yarn is centred on ``center``.
-    start = -cfg.length / 2 + m * seg
+    start = float(segment_nodes(cfg)[m])
     c, s = math.cos(yaw), math.sin(yaw)
     pos = np.asarray(center) + np.array([c * start, s * start, 0.0])
     quat = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
     root = spec.worldbody.add_body(name=f"seg{m}", pos=pos.tolist(), quat=quat)
     root.add_freejoint(name="yarn_free")
-    _add_capsule(root, m, seg, mass, cfg, forward=True)
+    _add_capsule(root, m, lengths[m], masses[m], cfg)
     parent = root
     for i in range(m + 1, n):  # forward branch toward end 1
-        b = parent.add_body(name=f"seg{i}", pos=[seg, 0, 0])
-        _add_joint(b, i, k, cfg)
-        _add_capsule(b, i, seg, mass, cfg, forward=True)
+        b = parent.add_body(name=f"seg{i}", pos=[lengths[i - 1], 0, 0])
+        _add_joint(b, i, k(i - 1, i), cfg)
+        _add_capsule(b, i, lengths[i], masses[i], cfg)
         parent = b
-    parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
+    parent.add_site(name="end1", pos=[lengths[n - 1], 0, 0], size=[2e-4, 0, 0], group=3)
     parent = root
     for i in range(m - 1, -1, -1):  # backward branch toward end 0; body frame at P_{i+1}, pointing to P_i
         b = parent.add_body(
             name=f"seg{i}",
-            pos=[0, 0, 0] if i == m - 1 else [seg, 0, 0],
+            pos=[0, 0, 0] if i == m - 1 else [lengths[i + 1], 0, 0],
             quat=[0, 0, 0, 1] if i == m - 1 else [1, 0, 0, 0],
         )
-        _add_joint(b, i, k, cfg)
-        _add_capsule(b, i, seg, mass, cfg, forward=False)
+        _add_joint(b, i, k(i, i + 1), cfg)
+        _add_capsule(b, i, lengths[i], masses[i], cfg)
         parent = b
-    parent.add_site(name="end0", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
+    parent.add_site(name="end0", pos=[lengths[0], 0, 0], size=[2e-4, 0, 0], group=3)
     if cfg.self_collision:
         for i in range(n):
             for j in range(i + 2, min(n, i + cfg.self_exclude + 1)):
@@ -81,7 +109,7 @@ def _add_joint(body, i: int, k: float, cfg: YarnConfig):
         body.add_joint(name=f"yj{i}_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, **kw)
 
 
-def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig, forward: bool):
+def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig):
     g = body.add_geom(
         name=f"yg{i}",
         type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -94,4 +122,3 @@ def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig, forward
     )
     collision(g, YARN, YARN_AFFINITY if cfg.self_collision else YARN_AFFINITY & ~YARN)
     body.gravcomp = 1.0
-    del forward
