@@ -356,7 +356,10 @@ FAST_OVERRIDES: dict[str, Any] = {
     # 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per joint for two
     # hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100 (docs/speed-levers.md)
     "yarn.joint_type": "hinge_pair",
-    "yarn.segments": 26,
+    # graded: the 20 mm core in 16 x 1.25 mm chords, each tail in 2 longer ones (2.5 mm at 30 mm), 1.34x less CPU
+    # per sim-s than 26 uniform segments and L1 100/100 (uniform 20: 95/100, 18: 60/100; docs/speed-levers.md)
+    "yarn.segments": 20,
+    "yarn.tail_segments": 2,
     "sim.tolerance": 1e-5,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
