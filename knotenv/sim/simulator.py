@@ -244,11 +244,16 @@ class Simulator:
         return not self.unstable
 
     def _finite(self) -> bool:
-        """No bad-acceleration warning, finite state and |qacc| under ``sim.max_qacc`` after the last step."""
-        if any(w.number for w in self._bad_state):  # MuJoCo resets a bad state to qpos0, which then looks fine
+        """No bad-state warning and |qacc| under ``sim.max_qacc`` after the last step.
+
+        MuJoCo checks qpos and qvel for NaN and overflow at the start of every substep and qacc after it, and
+        resets a bad state to qpos0 with a warning (which then looks fine), so the warnings are the check; a
+        finite qacc under the bound keeps the last substep's integrated qpos and qvel finite.
+        """
+        if any(w.number for w in self._bad_state):
             return False
-        v = self._views
-        return bool(np.isfinite(v.qpos).all() and np.isfinite(v.qvel).all() and np.abs(v.qacc).max() < self.max_qacc)
+        qacc = self._views.qacc
+        return bool(max(qacc.max(), -qacc.min()) < self.max_qacc)  # False for NaN
 
     # ------------------------------------------------------------------ grasps
     def update_grasps(self):
