@@ -297,6 +297,15 @@ class TaskConfig:
     clear_time: float = F(0.2, 0.02, 2.0, "time the env gives the weaver to move clear and the knot to settle, s")
     seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: max knot displacement, m")
     max_gap: float = F(3e-4, 0.0, 5e-3, "success needs the knot tight: largest yarn–warp gap at its crossings, m")
+    knot_check_every: int = F(
+        1,
+        1,
+        50,
+        "speed lever: while a grasp or the pile handler holds the yarn, the knot's class, word, tails, height and "
+        "gap (reward potential, info) are observed every this many env steps, its wraps (the observation's) every "
+        "step; once the yarn is free (the pull and release checks) every step, and on the episode's last step. "
+        "Actions and terminations do not change with it; the reward's potential moves at most k - 1 steps late",
+    )
     seated_height: float = F(4e-3, 5e-4, 0.02, "knot counts as seated within this height above the fell")
     yarn_keypoints: int = F(9, 3, 96, "yarn centre-line keypoints in the observation")
     warp_keypoints: int = F(5, 2, 40, "keypoints per target warp in the observation")

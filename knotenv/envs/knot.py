@@ -63,7 +63,7 @@ from knotenv.envs.weaver_clear import move_weaver_clear
 from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.pulltest import CLEARANCE, PullResult, pull_test, weaver_clearance
-from knotenv.knots.state import KnotState, knot_gap, observe_knot
+from knotenv.knots.state import KnotState, knot_gap, knot_wraps, observe_knot
 from knotenv.sim import neighbour_knot
 from knotenv.sim.actuators import Actuator, from_action, to_action
 from knotenv.sim.scene import GRASPS
@@ -214,6 +214,8 @@ class KnotEnv(gym.Env):
         self._place_neighbour(opts.get("neighbour_knot"), opts.get("neighbour_rgba"), left)
         self._capture()
         self._knot = self._observe_knot()
+        self._since_check = 0
+        self._gap = self._current_gap()
         self._phi = potential(self._knot.knot_class, self._knot.wraps, False, self.cfg.task)
         self._released_since = None
         self._loose_since = None
@@ -243,8 +245,8 @@ class KnotEnv(gym.Env):
             self._failure = "unstable"
         else:
             self._capture()
-            self._knot = self._observe_knot()
             grasps = self._snap["grasps"]
+            self._refresh_knot(full=not self._held(grasps))
             if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
                 self._first_grasp = self.sim.time
             self._failure = self._check_failure()
@@ -273,6 +275,8 @@ class KnotEnv(gym.Env):
             if not (terminated or truncated) and self.sim.time >= task.time_limit - 1e-9:
                 truncated = True
                 self._failure = "time limit"
+            if (terminated or truncated) and self._pull is None and self._since_check:
+                self._refresh_knot(full=True)  # the last step reports the knot as it is
         unstable = self._failure == "unstable"
         seated = self._knot.height < task.seated_height
         phi = potential(self._knot.knot_class, self._knot.wraps, seated, task)
@@ -330,12 +334,34 @@ class KnotEnv(gym.Env):
         tl, tr = self.sim.target_warps
         return observe_knot(self._snap["yarn"], w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
 
+    def _refresh_knot(self, full: bool):
+        """This step's knot state: observed whole if ``full`` or on every ``task.knot_check_every``-th step,
+        else only its wraps (the observation's), the rest kept from the last whole observation.
+
+        ``full`` whenever the yarn is free: the pull-readiness and release checks read the class and height, so
+        the terminations and (through the wraps) the observation never wait for a check; only the reward's
+        potential and the info's class, word, tails, height and gap may lag, by fewer than k steps.
+        """
+        self._since_check += 1
+        if full or self._since_check >= self.cfg.task.knot_check_every:
+            self._since_check = 0
+            self._knot = self._observe_knot()
+            self._gap = self._current_gap()
+            return
+        w = self._snap["warps"]
+        tl, tr = self.sim.target_warps
+        self._knot = dataclasses.replace(self._knot, wraps=knot_wraps(self._snap["yarn"], w[tl], w[tr]))
+
+    def _current_gap(self) -> float | None:
+        """The knot's gap now, or None while the yarn has no knot class (no knot, no gap to judge)."""
+        return None if self._knot.knot_class == "none" else float(self._knot_gap())
+
     def _info_gap(self) -> float | None:
-        """``info["knot_gap"]``: the gap at the pull test's start once it ran; before, the current gap, or None
-        while the yarn has no knot class (no knot, no gap to judge, and no gap computed each step)."""
+        """``info["knot_gap"]``: the gap at the pull test's start once it ran; before, the gap at the last whole
+        knot observation (:meth:`_refresh_knot`), or None while the yarn has no knot class."""
         if self._pull is not None:
             return float(self._gap_at_pull)
-        return None if self._knot.knot_class == "none" else float(self._knot_gap())
+        return self._gap
 
     def _knot_gap(self) -> float:
         """Largest yarn–warp surface gap at the knot's crossings (NaN without a crossing), m."""

@@ -46,6 +46,12 @@ def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: 
     return KnotState(a["knot_class"], word, wraps, a["tails_between"], c, float(c[2] - fell_z), (i0, i1))
 
 
+def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[float, float]:
+    """The wraps alone (turns about each target warp), the same numbers as :func:`observe_knot`'s."""
+    left, right = topology.warp_line(left), topology.warp_line(right)
+    return topology.winding_pair(yarn, topology.sample_warps(yarn, left, right))
+
+
 def knot_gap(
     yarn: np.ndarray,
     left: np.ndarray,
