@@ -99,9 +99,9 @@ class YarnConfig:
     joint_type: str = F(
         "ball",
         choices=("ball", "hinge_pair"),
-        doc="speed lever (standard: off; fast: on, with 26 segments): 'hinge_pair' joins segments by two bending "
-        "hinges (no twist DoF, 1 DoF fewer per joint) instead of a ball joint: L1 std 1.43x, but the three levers "
-        "together cost the standard knot 13 points at level 1; at fast on 24 segments 1.43x and 93/100, on 28 "
+        doc="speed lever (standard: off; fast: on, with 20 graded segments): 'hinge_pair' joins segments by two "
+        "bending hinges (no twist DoF, 1 DoF fewer per joint) instead of a ball joint: L1 std 1.43x, but the three "
+        "levers together cost the standard knot 13 points at level 1; at fast on 24 segments 1.43x and 93/100, on 28 "
         "1.20x and 98/100, on 26 with tolerance 1e-5 1.12x more and 98/100 (docs/speed-levers.md); singular at 16 "
         "segments (a wrap bends > 90 deg per joint there)",
     )
@@ -254,7 +254,7 @@ class SimConfig:
         1e-12,
         1e-2,
         "solver tolerance (early exit); speed lever (standard: off; fast: 1e-5, L1 98/100 with 26 hinge-pair "
-        "segments): 1e-5 is L1 std 1.32x, fast 1.05x (docs/speed-levers.md)",
+        "segments, when it was taken): 1e-5 is L1 std 1.32x, fast 1.05x (docs/speed-levers.md)",
     )
     contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
     contact_solimp: tuple = F(
@@ -298,13 +298,14 @@ class TaskConfig:
     seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: max knot displacement, m")
     max_gap: float = F(3e-4, 0.0, 5e-3, "success needs the knot tight: largest yarn–warp gap at its crossings, m")
     knot_check_every: int = F(
-        1,
+        8,
         1,
         50,
         "speed lever: while a grasp or the pile handler holds the yarn, the knot's class, word, tails, height and "
         "gap (reward potential, info) are observed every this many env steps, its wraps (the observation's) every "
         "step; once the yarn is free (the pull and release checks) every step, and on the episode's last step. "
-        "Actions and terminations do not change with it; the reward's potential moves at most k - 1 steps late",
+        "Observations, actions and terminations do not change with it; the reward's potential moves at most k - 1 "
+        "steps late. 8 (80 ms): fast env overhead ~12 % -> ~9 % (docs/benchmarks.md); 1: every step",
     )
     seated_height: float = F(4e-3, 5e-4, 0.02, "knot counts as seated within this height above the fell")
     yarn_keypoints: int = F(9, 3, 96, "yarn centre-line keypoints in the observation")

@@ -45,6 +45,7 @@ PRE_12 = {
 # bench's fast-model ratio, the fast defaults ``new`` (docs/model.md, "Fast fidelity").
 FAST_BEFORE = {
     "yarn.segments": 20,
+    "yarn.tail_segments": 0,
     "yarn.joint_type": "ball",
     "sim.tolerance": 1e-8,
     "sim.timestep": 2e-4,

@@ -141,6 +141,7 @@ class KnotEnv(gym.Env):
         self.render_mode = render_mode
         self.camera = camera
         self._renderer = None
+        self._knot_site = None
         self.cfg = self.base_cfg
         self.sim = Simulator(self.cfg)
         t = self.cfg.task
@@ -168,7 +169,13 @@ class KnotEnv(gym.Env):
 
     @property
     def knot_site(self) -> np.ndarray:
-        return np.array([0.0, 0.0, self.cfg.fell.z_top + self.cfg.weaver.knot_height])
+        """Where the knot is tied: above the pair's middle at ``weaver.knot_height`` over the fell (read-only)."""
+        z = self.cfg.fell.z_top + self.cfg.weaver.knot_height
+        site = self._knot_site
+        if site is None or site[2] != z:
+            site = self._knot_site = np.array([0.0, 0.0, z])
+            site.flags.writeable = False
+        return site
 
     @property
     def dt(self) -> float:
@@ -374,7 +381,8 @@ class KnotEnv(gym.Env):
 
     def _check_failure(self) -> str | None:
         snap = self._snap
-        if np.max(np.linalg.norm(snap["yarn"] - self.knot_site, axis=1)) > DROP_DISTANCE:
+        d = snap["yarn"] - self.knot_site
+        if np.max(np.einsum("ij,ij->i", d, d)) > DROP_DISTANCE**2:
             return "yarn dropped"
         if np.max(snap["tensions"]) > self.cfg.warp.break_tension:
             return "warp tension over break limit"

@@ -20,7 +20,8 @@ from knotenv.config import TaskConfig
 
 def potential(knot_class: str, wraps, seated: bool, cfg: TaskConfig) -> float:
     """φ: the mean clipped winding over the target warps, + 0.5 for the target class, + ``w_seated`` if seated."""
-    w = float(np.mean(np.minimum(np.abs(np.asarray(wraps, dtype=float)), 1.0)))
+    left, right = (min(abs(float(x)), 1.0) for x in wraps)  # two numbers: plain floats, no array round trip
+    w = (left + right) / 2
     hit = knot_class == cfg.target
     return float(w + 0.5 * hit + cfg.w_seated * (hit and seated))
 

@@ -8,6 +8,7 @@ builders, and the env's action and observation layouts are derived from it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -62,8 +63,12 @@ def from_action(acts: tuple[Actuator, ...], action: np.ndarray) -> np.ndarray:
     return lo + (sign * np.asarray(action, dtype=np.float64) + 1.0) * 0.5 * (hi - lo)
 
 
-def _arrays(acts):
+@functools.cache
+def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Low, high and sign arrays of a drive list (built once per list: the env maps an action every step)."""
     lo = np.array([a.low for a in acts])
     hi = np.array([a.high for a in acts])
     sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in acts])
+    for x in (lo, hi, sign):
+        x.flags.writeable = False
     return lo, hi, sign
