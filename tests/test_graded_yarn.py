@@ -74,3 +74,11 @@ def test_the_neighbour_knot_capsules_take_the_segment_lengths():
 def test_bad_graded_yarn_is_refused_with_the_field_named(over, match):
     with pytest.raises(ConfigError, match=match):
         make_config({**GRADED, **over})
+
+
+def test_the_core_length_sets_the_core_chords_and_the_tails_take_the_rest():
+    a, b = (Simulator(make_config({**GRADED, "yarn.core_length": c})) for c in (0.02, 0.018))
+    ha, hb = (s.model.geom_size[s.yarn_geoms, 1] * 2 for s in (a, b))
+    assert ha[5] == pytest.approx(0.02 / 16) and hb[5] == pytest.approx(0.018 / 16)
+    assert hb[0] > ha[0]  # a shorter core leaves longer tails
+    assert ha.sum() == pytest.approx(hb.sum())  # the same pile length
