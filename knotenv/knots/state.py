@@ -49,21 +49,23 @@ def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: 
 def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[float, float]:
     """The wraps alone (turns about each target warp), the same numbers as :func:`observe_knot`'s.
 
-    The env's every-step path (``task.knot_check_every``): the same arithmetic as
-    :func:`~knotenv.knots.topology.winding_pair` on :func:`~knotenv.knots.topology.sample_warps`, in fewer calls
-    for warps that come bottom to top (a simulated warp does; others go through :func:`topology.warp_line`).
+    The env's every-step path (``task.knot_check_every``): :func:`~knotenv.knots.topology.winding_pair` on the
+    warps sampled straight from their columns, for warps that come bottom to top (a simulated warp does; others
+    go through :func:`~knotenv.knots.topology.warp_line` and :func:`~knotenv.knots.topology.sample_warps`).
     """
     lz, rz = left[:, 2], right[:, 2]
     if not ((lz[1:] >= lz[:-1]).all() and (rz[1:] >= rz[:-1]).all()):
-        left, right = topology.warp_line(left), topology.warp_line(right)
-        return topology.winding_pair(yarn, topology.sample_warps(yarn, left, right))
+        return topology.winding_pair(
+            yarn, topology.sample_warps(yarn, topology.warp_line(left), topology.warp_line(right))
+        )
     z = yarn[:, 2]
-    wx = np.stack((np.interp(z, lz, left[:, 0]), np.interp(z, rz, right[:, 0])))
-    wy = np.stack((np.interp(z, lz, left[:, 1]), np.interp(z, rz, right[:, 1])))
-    ang = np.arctan2(yarn[:, 1] - wy, yarn[:, 0] - wx)
-    da = (np.diff(ang, axis=1) + np.pi) % (2.0 * np.pi) - np.pi
-    turns_left, turns_right = da.sum(axis=1) / (2.0 * np.pi)
-    return float(turns_left), float(turns_right)
+    at = topology.WarpSamples(
+        np.interp(z, lz, left[:, 0]),
+        np.interp(z, lz, left[:, 1]),
+        np.interp(z, rz, right[:, 0]),
+        np.interp(z, rz, right[:, 1]),
+    )
+    return topology.winding_pair(yarn, at)
 
 
 def knot_gap(
