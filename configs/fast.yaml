@@ -8,8 +8,6 @@
 env:
   yarn:
     joint_type: hinge_pair
-    segments: 20
-    tail_segments: 2
   warp:
     target_segments: 3
     neighbour_segments: 1

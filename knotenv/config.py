@@ -71,7 +71,9 @@ class YarnConfig:
 
     length: float = F(0.030, 0.015, 0.06, "cut pile length (literature: 25–35 mm per knot)")
     radius: float = F(0.5e-3, 0.1e-3, 1.5e-3, "yarn radius (~1 mm diameter wool)")
-    segments: int = F(24, 8, 96, "capsule segments along the yarn")
+    segments: int = F(
+        20, 8, 96, "capsule segments along the yarn (graded with yarn.tail_segments: 16 x 1.25 mm core chords)"
+    )
     bending_stiffness: float = F(1e-8, 1e-10, 1e-4, "EI, N·m² (wool yarn: 0.1–1 cN·mm² = 1e-9–1e-8)")
     density: float = F(650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³ (wool fibre 1310, packing ~0.5)")
     mass_scale: float = F(300.0, 1.0, 1e5, "crutch: yarn mass multiplier, gravity-compensated")
@@ -81,7 +83,7 @@ class YarnConfig:
     self_collision: bool = F(True, doc="yarn–yarn contact (segments > self_exclude apart)")
     self_exclude: int = F(2, 1, 8, "neighbouring segments within this index distance never collide")
     tail_segments: int = F(
-        0,
+        2,
         0,
         16,
         "speed lever: segments on each free tail, the yarn beyond the middle yarn.core_length, which are longer "
@@ -211,7 +213,7 @@ class WeaverConfig:
         "chatter threw the legs off (L1, seeds 10000-10079: first half kept both wraps 75/80 at 5 N, 80/80 at 1 N)",
     )
     coupling_solref: float = F(
-        4e-4,
+        5e-4,
         1e-4,
         0.1,
         "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; MuJoCo's "
@@ -242,8 +244,8 @@ NOSLIP_PHASES = ("always", "pull")
 class SimConfig:
     """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
 
-    timestep: float = F(2e-4, 2e-5, 2e-3, "crutch: physics timestep, s (docs/numerical-crutches.md)")
-    frame_skip: int = F(50, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
+    timestep: float = F(2.5e-4, 2e-5, 2e-3, "crutch: physics timestep, s (docs/numerical-crutches.md)")
+    frame_skip: int = F(40, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
     integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
     solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
@@ -368,8 +370,6 @@ FAST_OVERRIDES: dict[str, Any] = {
     "yarn.joint_type": "hinge_pair",
     # graded: the 20 mm core in 16 x 1.25 mm chords, each tail in 2 longer ones (2.5 mm at 30 mm), 1.34x less CPU
     # per sim-s than 26 uniform segments and L1 100/100 (uniform 20: 95/100, 18: 60/100; docs/speed-levers.md)
-    "yarn.segments": 20,
-    "yarn.tail_segments": 2,
     "sim.tolerance": 1e-5,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
