@@ -86,10 +86,11 @@ class YarnConfig:
         2,
         0,
         16,
-        "speed lever: segments on each free tail, the yarn beyond the middle yarn.core_length, which are longer "
-        "than the core's (0: every segment the same length, yarn.length / yarn.segments). The wraps lie within "
-        "about +-8.3 mm of the yarn's middle at level 2, so only the core needs the short chords a tight wrap "
-        "does (docs/speed-levers.md)",
+        "speed lever (both fidelities: 2): segments on each free tail, the yarn beyond the middle "
+        "yarn.core_length, which are longer than the core's (0: every segment the same length, yarn.length / "
+        "yarn.segments). The wraps lie within about +-8.3 mm of the yarn's middle at level 2, so only the core "
+        "needs the short chords a tight wrap does; with 20 segments, 16 x 1.25 mm in the core, the uniform 24's "
+        "chord (docs/speed-levers.md)",
     )
     core_length: float = F(
         0.02,
@@ -218,8 +219,8 @@ class WeaverConfig:
         0.1,
         "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; MuJoCo's "
         "soft equality is mass-scaled, so on a 2 g jaw its default 20 ms let the undriven right jaw lag 0.7 mm "
-        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 0.4 ms = 2 x the standard timestep (MuJoCo "
-        "clamps it to 2 x timestep where the step is coarser): 0.01 mm",
+        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 0.5 ms = 2 x the standard timestep (MuJoCo "
+        "clamps it to 2 x timestep where the step is coarser; at 0.4 ms: 0.01 mm)",
     )
     finger_mass: float = F(2e-3, 1e-4, 0.1, "mass of each finger's slide body (arm 1/2, pad 1/4 of it), kg")
     finger_damping: float = F(0.05, 0.0, 10.0, "finger slide damping, N·s/m")
@@ -368,8 +369,8 @@ FAST_OVERRIDES: dict[str, Any] = {
     # 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per joint for two
     # hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100 (docs/speed-levers.md)
     "yarn.joint_type": "hinge_pair",
-    # graded: the 20 mm core in 16 x 1.25 mm chords, each tail in 2 longer ones (2.5 mm at 30 mm), 1.34x less CPU
-    # per sim-s than 26 uniform segments and L1 100/100 (uniform 20: 95/100, 18: 60/100; docs/speed-levers.md)
+    # (the graded yarn, yarn.segments / yarn.tail_segments, is the default at both fidelities: on fast's hinge pairs
+    # 1.34x less CPU per sim-s than 26 uniform segments and L1 100/100; uniform 20: 95/100, 18: 60/100)
     "sim.tolerance": 1e-5,
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,

@@ -28,6 +28,8 @@ BLOCKS = (
     "levers",
     "training",
     "fast_model",
+    "standard_model",
+    "core_scaling",
 )
 # figures that may legitimately be zero: a scripted knot that fails scores 0 knots per hour (a result, not a
 # bench fault), and a second env may reuse memory the allocator already holds
@@ -111,6 +113,8 @@ def test_profile_shares_and_sweeps(quick):
         assert blk["loglog_slope"] is None or math.isfinite(blk["loglog_slope"]), name  # None: < 2 stable points
     for blk in quick["parallel"].values():
         assert blk["ratio_2env_vs_1env"] > 0
+    cs = quick["core_scaling"]
+    assert 0 < cs["scaling"]["median"] == quick["core_scaling_2proc"] and cs["pair_env_steps_per_s"]["median"] > 0
 
 
 def test_fast_model_block_plays_the_old_fast_model_against_the_new(quick):
@@ -121,6 +125,18 @@ def test_fast_model_block_plays_the_old_fast_model_against_the_new(quick):
     assert fm["old"] == FAST_BEFORE and fm["new"] == {}
     assert make_config(FAST_BEFORE, "fast").sim.timestep < make_config(None, "fast").sim.timestep
     assert quick["speedup_fast_model"] == fm["speedup"] > 0
+
+
+def test_standard_model_block_plays_the_old_standard_model_against_the_new(quick):
+    from knotenv.bench.interleave import STANDARD_BEFORE
+    from knotenv.config import make_config
+
+    sm = quick["standard_model"]
+    assert sm["old"] == STANDARD_BEFORE and sm["new"] == {} and sm["fidelity"] == "standard"
+    old, new = make_config(STANDARD_BEFORE), make_config()
+    assert old.sim.timestep < new.sim.timestep and old.yarn.tail_segments == 0 < new.yarn.tail_segments
+    assert old.sim.timestep * old.sim.frame_skip == pytest.approx(new.sim.timestep * new.sim.frame_skip)
+    assert quick["speedup_standard_model"] == sm["speedup"] > 0
 
 
 def test_training_block_is_the_main_jobs_config(quick):
@@ -209,3 +225,10 @@ def test_rigid_weaver_copy_keeps_the_scene_state_without_the_weavers_dofs():
         if name:
             assert np.allclose(d2.geom_xpos[g], sim.data.geom_xpos[sim.model.geom(name).id], atol=1e-9), name
     env.close()
+
+
+def test_core_scaling_refuses_an_empty_window():
+    from knotenv.bench.cores import core_scaling
+
+    with pytest.raises(ValueError, match="env_steps=0"):
+        core_scaling("fast", 0, 1)

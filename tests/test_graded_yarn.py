@@ -13,10 +13,11 @@ from knotenv.sim.yarn import segment_lengths, segment_masses, segment_nodes
 GRADED = {"yarn.segments": 20, "yarn.tail_segments": 2, "yarn.core_length": 0.02}
 
 
-def test_uniform_by_default_and_graded_on_request():
-    u = make_config().yarn
+def test_graded_by_default_and_uniform_with_no_tail_segments():
+    u = make_config({"yarn.tail_segments": 0}).yarn
     np.testing.assert_array_equal(segment_lengths(u), np.full(u.segments, u.length / u.segments))
-    g = make_config(GRADED).yarn
+    g = make_config().yarn  # both fidelities: GRADED is the default
+    assert (g.segments, g.tail_segments, g.core_length) == (20, 2, 0.02)
     lengths = segment_lengths(g)
     assert lengths.shape == (20,) and lengths.sum() == pytest.approx(g.length)
     np.testing.assert_allclose(lengths[2:18], 0.02 / 16)  # the core: 1.25 mm chords

@@ -41,6 +41,16 @@ PRE_12 = {
     "warp.neighbour_segments": 2,
 }
 
+# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step): ``old`` of the bench's
+# standard-model ratio, the standard defaults ``new`` (docs/speed-levers.md, "Re-measured on the current physics").
+STANDARD_BEFORE = {
+    "yarn.segments": 24,
+    "yarn.tail_segments": 0,
+    "sim.timestep": 2e-4,
+    "sim.frame_skip": 50,
+    "weaver.coupling_solref": 4e-4,
+}
+
 # The fast model before issue #12's second round (20 yarn segments at the standard 0.2 ms step): ``old`` of the
 # bench's fast-model ratio, the fast defaults ``new`` (docs/model.md, "Fast fidelity").
 FAST_BEFORE = {

@@ -3,7 +3,8 @@
 Measures, on this machine, the raw physics rate of the knot scene, the env's
 overhead on top of it, the real-time factor and verified knots per core-hour of
 the scripted symmetric knot at both fidelities, vec-env throughput with 1 and 2
-envs, the main job's training throughput with 1 and 2 envs, memory per env,
+envs, how far two cores scale bare ``mj_step`` (:mod:`knotenv.bench.cores`), the
+main job's training throughput with 1 and 2 envs, memory per env,
 how ``mj_step`` cost grows with yarn segments and warps,
 and where the time inside ``mj_step`` goes, and what pixel observations cost
 (:mod:`knotenv.bench.pixels`). Every figure is the median of
@@ -20,6 +21,7 @@ import datetime as _dt
 import time
 from pathlib import Path
 
+from knotenv.bench import cores as bench_cores
 from knotenv.bench import episode as bench_episode
 from knotenv.bench import interleave as bench_interleave
 from knotenv.bench import parallel as bench_parallel
@@ -37,6 +39,7 @@ MODES = {
         vec_fidelities=("fast",),
         vec_steps=100,
         vec_windows=1,
+        core_steps=50,
         mem_fidelities=("fast",),
         mem_steps=20,
         sweep_fidelity="fast",
@@ -53,6 +56,7 @@ MODES = {
         vec_fidelities=("fast", "standard"),
         vec_steps=200,
         vec_windows=5,
+        core_steps=200,
         mem_fidelities=("fast", "standard"),
         mem_steps=30,
         sweep_fidelity="standard",
@@ -175,11 +179,20 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
     old_fast = bench_interleave.FAST_BEFORE
     res["fast_model"] = bench_interleave.interleaved(old_fast, {}, "fast", p["lever_seeds"], level=1)
 
+    load["standard_model"] = loadavg()
+    log(f"the standard model before session 14 vs now, interleaved, level 1 (seeds {list(p['lever_seeds'])})")
+    old_std = bench_interleave.STANDARD_BEFORE
+    res["standard_model"] = bench_interleave.interleaved(old_std, {}, "standard", p["lever_seeds"], level=1)
+
     res["parallel"] = {}
     for fid in p["vec_fidelities"]:
         load[f"parallel_{fid}"] = loadavg()
         log(f"vec-env throughput ({fid})")
         res["parallel"][fid] = bench_parallel.parallel(fid, p["vec_steps"], max(p["vec_windows"], 1), log)
+
+    load["core_scaling"] = loadavg()
+    log("core scaling: bare mj_step in 2 processes vs 1 (fast)")
+    res["core_scaling"] = bench_cores.core_scaling("fast", p["core_steps"], max(p["vec_windows"], 1), log)
 
     load["training"] = loadavg()
     res["training"] = bench_training.training_throughput((1, 2), p["train_rollouts"], p["train_n_steps"], log=log)
@@ -217,7 +230,9 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
         speedup_levers_standard=res["levers"]["standard"]["speedup"],
         speedup_levers_fast=res["levers"]["fast"]["speedup"],
         speedup_fast_model=res["fast_model"]["speedup"],
+        speedup_standard_model=res["standard_model"]["speedup"],
         parallel_ratio_2env=vec["ratio_2env_vs_1env"],
+        core_scaling_2proc=res["core_scaling"]["scaling"]["median"],
         training_steps_per_s_1env=res["training"]["layouts"]["1_envs"]["env_steps_per_s"],
         training_steps_per_s_2env=res["training"]["layouts"]["2_envs"]["env_steps_per_s"],
         training_async_vs_lockstep=res["training"].get("ratio_async_vs_lockstep"),

@@ -74,6 +74,13 @@ def print_tables(res: dict, console: Console | None = None):
             f"{fm['speedup']:.3f}x less CPU per sim second; knots {fm['old_successes']}/{fm['episodes']} -> "
             f"{fm['new_successes']}/{fm['episodes']}"
         )
+    sm = res.get("standard_model")
+    if sm:
+        con.print(
+            f"standard model, 24 uniform segments at 0.2 ms -> now, interleaved, level 1, {len(sm['seeds'])} seed(s): "
+            f"{sm['speedup']:.3f}x less CPU per sim second; knots {sm['old_successes']}/{sm['episodes']} -> "
+            f"{sm['new_successes']}/{sm['episodes']}"
+        )
 
     p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median (min–max)")
     for c in ("fidelity", "DummyVecEnv(1)", "SubprocVecEnv(1)", "SubprocVecEnv(2)", "2 env / 1 env"):
@@ -86,6 +93,13 @@ def print_tables(res: dict, console: Console | None = None):
             f"{blk['ratio_2env_vs_1env']:.2f}",
         )
     con.print(p)
+    cs = res.get("core_scaling")
+    if cs:
+        con.print(
+            f"core scaling ({cs['fidelity']}, bare mj_step, {cs['scaling']['runs']} window(s)): 2 processes do "
+            f"{_cell(cs['scaling'], '{:.2f}')}x the work of 1 (1 process "
+            f"{cs['single_env_steps_per_s']['median']:.0f} env steps/s)"
+        )
 
     tr = res.get("training")
     if tr:
