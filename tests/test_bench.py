@@ -149,6 +149,8 @@ def test_training_block_is_the_main_jobs_config(quick):
     for blk in tr["layouts"].values():
         assert blk["env_steps"] == blk["n_steps"] * blk["n_envs"] * tr["rollouts"]  # every rollout ran
         assert blk["vec_env"] == "subproc" and blk["env_steps_per_s"] > 0
+        # the CPU per step splits into the learner process and the sub-env workers
+        assert blk["learner_cpu_ms_per_step"] > 0 and blk["env_cpu_ms_per_step"] > 0
     assert tr["layouts"]["2_envs"]["rollout"] == main and tr["layouts"][f"2_envs_{other}"]["rollout"] == other
     assert quick["training_async_vs_lockstep"] == tr["ratio_async_vs_lockstep"] > 0
     assert quick["training_steps_per_s_2env"] == tr["layouts"]["2_envs"]["env_steps_per_s"]

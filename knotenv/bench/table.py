@@ -104,9 +104,11 @@ def print_tables(res: dict, console: Console | None = None):
     tr = res.get("training")
     if tr:
         tt = Table(title=f"main-job training (configs/default.yaml, {tr['rollouts']} PPO rollout(s)), env steps/s")
-        for c in ("sub-envs", "vec env", "rollout", "env steps", "wall s", "env steps/s", "after 1st rollout"):
+        cols = ("sub-envs", "vec env", "rollout", "env steps", "wall s", "env steps/s", "after 1st rollout")
+        for c in (*cols, "CPU ms/step: learner", "sub-envs"):
             tt.add_column(c, justify="right")
         for blk in tr["layouts"].values():
+            env_ms = blk.get("env_cpu_ms_per_step")
             tt.add_row(
                 str(blk["n_envs"]),
                 blk["vec_env"],
@@ -115,6 +117,8 @@ def print_tables(res: dict, console: Console | None = None):
                 f"{blk['wall_s']:.1f}",
                 f"{blk['env_steps_per_s']:.1f}",
                 f"{blk.get('env_steps_per_s_after_first_rollout', float('nan')):.1f}",
+                f"{blk.get('learner_cpu_ms_per_step', float('nan')):.2f}",
+                "—" if env_ms is None else f"{env_ms:.2f}",
             )
         con.print(tt)
 

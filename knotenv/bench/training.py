@@ -58,6 +58,7 @@ def training_throughput(
         log(f"main-job training, {n} env(s), {t.total_timesteps} steps ({t.vec_env}, {t.rollout} rollouts)")
         with tempfile.TemporaryDirectory(prefix="knotenv-bench-train-") as d:
             _, seg = train_model(cfg, Path(d) / "run")
+        done = seg["num_timesteps"]
         out["layouts"][key] = {
             "n_envs": n,
             "vec_env": cfg.train.vec_env,
@@ -67,6 +68,9 @@ def training_throughput(
             "wall_s": seg["wall_s"],
             "env_steps_per_s": seg["steps_per_s"],
             "env_steps_per_cpu_s": seg["steps_per_cpu_s"],
+            # CPU ms per env step: the learner process, and the sub-env workers (physics, the residual's base)
+            "learner_cpu_ms_per_step": 1e3 * seg["cpu_s_learner"] / done,
+            "env_cpu_ms_per_step": None if seg["cpu_s_envs"] is None else 1e3 * seg["cpu_s_envs"] / done,
             "env_steps_per_s_after_first_rollout": seg["steps_per_s_after_first_rollout"],
         }
     lay = out["layouts"]

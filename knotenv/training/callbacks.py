@@ -119,13 +119,38 @@ def _cpu_seconds() -> float:
     return total
 
 
+def _own_cpu_seconds() -> float:
+    """User + system CPU time of this process alone (the learner: policy inference, rollout buffer, updates)."""
+    import psutil
+
+    return sum(psutil.Process().cpu_times()[:2])
+
+
+def _worker_cpu_seconds(venv) -> float | None:
+    """CPU time of a ``SubprocVecEnv``'s worker processes (the training sub-envs); None for other vec envs."""
+    import psutil
+
+    procs = getattr(getattr(venv, "unwrapped", venv), "processes", None)
+    if not procs:
+        return None
+    total = 0.0
+    for p in procs:
+        try:
+            total += sum(psutil.Process(p.pid).cpu_times()[:2])
+        except psutil.Error:
+            return None
+    return total
+
+
 class ThroughputCallback(BaseCallback):
     """Env steps per wall second over the whole ``learn`` call (callbacks included).
 
     Also per CPU second (this process plus its children, e.g. SubprocVecEnv
     workers): on a shared machine that is closer to what an idle core would do; and per wall second after
     the first rollout's end (``steps_per_s_after_first``: with ``train.rollout=async`` a new run's first
-    rollout steps in lockstep, knotenv/training/async_rollout.py).
+    rollout steps in lockstep, knotenv/training/async_rollout.py). ``cpu_s_learner`` is this process alone and
+    ``cpu_s_envs`` the training sub-envs' worker processes (``SubprocVecEnv`` only, else None); the rest of
+    ``cpu_s`` is other children (evaluation envs, the baseline's background evaluation).
     """
 
     def __init__(self):
@@ -139,10 +164,16 @@ class ThroughputCallback(BaseCallback):
         self.wall_s = 0.0
         self.first = None  # (num_timesteps, perf_counter) at the first rollout's end
         self.steps_per_s_after_first = float("nan")
+        self.cpu_s_learner = 0.0
+        self.cpu_s_envs: float | None = None
+        self._c0_learner = 0.0
+        self._c0_envs: float | None = None
 
     def _on_training_start(self) -> None:
         self.t0 = time.perf_counter()
         self.c0 = _cpu_seconds()
+        self._c0_learner = _own_cpu_seconds()
+        self._c0_envs = _worker_cpu_seconds(self.training_env)
         self.steps0 = self.model.num_timesteps
         self.first = None
 
@@ -156,6 +187,9 @@ class ThroughputCallback(BaseCallback):
     def _on_training_end(self) -> None:
         self.wall_s = time.perf_counter() - self.t0
         self.cpu_s = _cpu_seconds() - self.c0
+        self.cpu_s_learner = _own_cpu_seconds() - self._c0_learner
+        envs = _worker_cpu_seconds(self.training_env)
+        self.cpu_s_envs = None if envs is None or self._c0_envs is None else envs - self._c0_envs
         n = self.model.num_timesteps - self.steps0
         self.steps_per_s = n / self.wall_s if self.wall_s > 0 else float("nan")
         self.steps_per_cpu_s = n / self.cpu_s if self.cpu_s > 0 else float("nan")

@@ -332,6 +332,8 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         "steps_per_s": meter.steps_per_s,
         "cpu_s": meter.cpu_s,
         "steps_per_cpu_s": meter.steps_per_cpu_s,
+        "cpu_s_learner": meter.cpu_s_learner,  # this process: inference, rollout buffer, PPO updates
+        "cpu_s_envs": meter.cpu_s_envs,  # the SubprocVecEnv workers (None for other vec envs)
         "steps_per_s_after_first_rollout": meter.steps_per_s_after_first,
         "vec_env": t.vec_env,
         "n_envs": t.n_envs,
