@@ -14,9 +14,7 @@ env:
   sim:
     timestep: 8.333333333333334e-4  # 1/1200 s
     frame_skip: 12
-    iterations: 100
     tolerance: 1.0e-5
-    ls_iterations: 50
     noslip_phase: pull
   weaver:
     coupling_solref: 1.6666666666666668e-3  # 2 x the step

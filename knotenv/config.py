@@ -250,8 +250,16 @@ class SimConfig:
     integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
     solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
-    iterations: int = F(30, 1, 1000, "solver iterations")
-    ls_iterations: int = F(20, 1, 1000, "line-search iterations")
+    iterations: int = F(
+        100,
+        1,
+        1000,
+        "solver iterations (a cap: most steps exit on sim.tolerance long before it). Room for the hard steps of "
+        "the coarser steps: with 30, the 0.25 ms standard step on graded yarn left 3 of 200 scripted L1 episodes "
+        "unstable, each tied with 100; no cost (1.01x interleaved); fast at 0.4 ms: random actions unstable in "
+        "1-5 of 200 episodes per level with 30 / 20, none with 100 / 50 (docs/speed-levers.md)",
+    )
+    ls_iterations: int = F(50, 1, 1000, "line-search iterations (a cap; 20 before session 14, see sim.iterations)")
     tolerance: float = F(
         1e-8,
         1e-12,
@@ -384,10 +392,9 @@ FAST_OVERRIDES: dict[str, Any] = {
     "sim.timestep": 1 / 1200,
     "sim.frame_skip": 12,  # the same 10 ms control period as standard
     "weaver.coupling_solref": 1 / 600,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
-    # Newton needs more room on the hard steps of the coarser step: at 0.4 ms with the standard 30 / 20, uniform
-    # random delta actions left 1, 3 and 5 of 200 episodes unstable at levels 0-2; with these 0 of the nine
-    "sim.iterations": 100,
-    "sim.ls_iterations": 50,
+    # (the solver caps sim.iterations / sim.ls_iterations = 100 / 50, now both fidelities' defaults, came from
+    # here: at 0.4 ms with 30 / 20, uniform random delta actions left 1, 3 and 5 of 200 episodes unstable at levels
+    # 0-2; with 100 / 50 none)
 }
 
 

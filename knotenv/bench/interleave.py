@@ -41,7 +41,7 @@ PRE_12 = {
     "warp.neighbour_segments": 2,
 }
 
-# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step): ``old`` of the bench's
+# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old`` of the bench's
 # standard-model ratio, the standard defaults ``new`` (docs/speed-levers.md, "Re-measured on the current physics").
 STANDARD_BEFORE = {
     "yarn.segments": 24,
@@ -49,6 +49,8 @@ STANDARD_BEFORE = {
     "sim.timestep": 2e-4,
     "sim.frame_skip": 50,
     "weaver.coupling_solref": 4e-4,
+    "sim.iterations": 30,
+    "sim.ls_iterations": 20,
 }
 
 # The fast model before issue #12's second round (20 yarn segments at the standard 0.2 ms step): ``old`` of the
