@@ -365,7 +365,7 @@ class KnotEnvConfig:
     action: ActionConfig = field(default_factory=ActionConfig)
 
 
-# "fast" fidelity: coarser warps, a 3x coarser step, a yarn of more segments on hinge pairs, and yarn–yarn
+# "fast" fidelity: coarser warps, a 3.3x coarser step, the (graded, default) yarn on hinge pairs, and yarn–yarn
 # contact kept (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
 # History (docs/model.md, "Fast fidelity"): at 16 yarn segments (1.9 mm chords) the knot held both pulls
 # but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
