@@ -1,10 +1,10 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured on session 13's VM with idle cores (docs/training.md): 8 min
-# 25 s, of which training 6 min 43 s at 203.3 env steps/s (async rollouts, the graded fast yarn; seed 1: 9 min
-# 6 s; session 12's lockstep run: 12 min 6 s at 127.2) and the final evaluation 1 min 14 s; expect more on busy
-# shared cores.
+# during training by a nice-19 process). Measured on session 14's VM with idle cores (docs/training.md): 7 min
+# 21 s, of which training 6 min 18 s at 216.5 env steps/s (async rollouts, the graded fast yarn; session 13's
+# seed 1: 9 min 6 s in all; session 12's lockstep run: 12 min 6 s at 127.2) and the final evaluation 43 s;
+# expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
