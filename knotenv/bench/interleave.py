@@ -41,8 +41,8 @@ PRE_12 = {
     "warp.neighbour_segments": 2,
 }
 
-# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old`` of the bench's
-# standard-model ratio, the standard defaults ``new`` (docs/speed-levers.md, "Re-measured on the current physics").
+# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old``
+# of the bench's standard-model ratio, the standard defaults ``new`` (docs/model.md, docs/speed-levers.md).
 STANDARD_BEFORE = {
     "yarn.segments": 24,
     "yarn.tail_segments": 0,
