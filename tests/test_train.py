@@ -169,6 +169,11 @@ def test_run_folder_contents(trained_run):
     assert not list(run.rglob(".*.tmp*"))  # no temporary files left behind
     assert (run / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list((run / "tb").rglob("events.out.tfevents*"))
+    # the CPU split: the learner process, and the SubprocVecEnv workers when the config uses them
+    seg = json.loads((run / "run.json").read_text())["segments"][-1]
+    assert seg["cpu_s_learner"] > 0
+    assert (seg["cpu_s_envs"] is None) == (seg["vec_env"] != "subproc")
+    assert seg["cpu_s_envs"] is None or seg["cpu_s_envs"] > 0
     # every checkpoint has its VecNormalize stats next to it
     zips = sorted((run / "checkpoints").glob("model_*_steps.zip"))
     assert [z.name for z in zips] == ["model_128_steps.zip", "model_64_steps.zip"]

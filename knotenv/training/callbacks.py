@@ -105,15 +105,20 @@ class SuccessEvalCallback(EvalCallback):
         return cont
 
 
+def _cpu(proc) -> float:
+    """User + system CPU seconds of one ``psutil.Process``."""
+    return sum(proc.cpu_times()[:2])
+
+
 def _cpu_seconds() -> float:
     """User + system CPU time of this process and all its live descendants."""
     import psutil
 
     me = psutil.Process()
-    total = sum(me.cpu_times()[:2])
+    total = _cpu(me)
     for child in me.children(recursive=True):
         try:
-            total += sum(child.cpu_times()[:2])
+            total += _cpu(child)
         except psutil.Error:
             pass
     return total
@@ -123,7 +128,7 @@ def _own_cpu_seconds() -> float:
     """User + system CPU time of this process alone (the learner: policy inference, rollout buffer, updates)."""
     import psutil
 
-    return sum(psutil.Process().cpu_times()[:2])
+    return _cpu(psutil.Process())
 
 
 def _worker_cpu_seconds(venv) -> float | None:
@@ -133,13 +138,10 @@ def _worker_cpu_seconds(venv) -> float | None:
     procs = getattr(getattr(venv, "unwrapped", venv), "processes", None)
     if not procs:
         return None
-    total = 0.0
-    for p in procs:
-        try:
-            total += sum(psutil.Process(p.pid).cpu_times()[:2])
-        except psutil.Error:
-            return None
-    return total
+    try:
+        return sum(_cpu(psutil.Process(p.pid)) for p in procs)
+    except psutil.Error:
+        return None
 
 
 class ThroughputCallback(BaseCallback):
