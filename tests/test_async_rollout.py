@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch as th
 
 from knotenv.config import ConfigError
 from knotenv.training.config import resolve
@@ -114,7 +115,7 @@ def test_async_training_is_seeded(tmp_path):
 
 
 def _one_rollout(mode: str) -> dict:
-    """One 120-step rollout per sub-env with near-zero exploration (std e^-10) and frozen statistics."""
+    """One 120-step rollout per sub-env with no exploration to speak of (std e^-30) and frozen statistics."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     from knotenv.training import trainer
@@ -125,6 +126,8 @@ def _one_rollout(mode: str) -> dict:
     venv = trainer.normalize(venv, cfg, 0.995)
     venv.training = False  # the same (initial) statistics in both modes
     model = trainer.build_model(cfg, venv, None)
+    with th.no_grad():  # std e^-30: the noise is below float32 resolution, so both modes act on the mean alone
+        model.policy.log_std.fill_(-30.0)
     out = {}
 
     class CB(BaseCallback):
@@ -144,16 +147,15 @@ def _one_rollout(mode: str) -> dict:
 
 
 def test_async_rollout_collects_what_the_lockstep_one_does():
-    """Same policy, same seeds, next to no exploration noise: the same episodes in the same columns. Only
-    the noise draws differ (each sub-env's own stream), and the contact physics carries that drift on."""
+    """Same policy, same seeds, no exploration noise to speak of: the same episodes in the same columns, and
+    the same transitions. With std e^-10 the two modes' different noise draws (each sub-env's own stream)
+    set the contact physics drifting (86 % of rows within 0.05, one reward off by 0.18); with e^-30 only
+    float rounding differs (numpy actor against torch's batched forward), measured 1e-7."""
     a, b = _one_rollout("lockstep"), _one_rollout("async")
     np.testing.assert_array_equal(a["episode_starts"], b["episode_starts"])
     assert 1.0 in a["episode_starts"][1:]  # 50-step episodes: the columns cross resets
-    # the drift is transient (a contact event, then the two converge again): at the 0.833 ms fast step one row
-    # of 240 differed by 1.3 (a joint speed); 92 % of rows agree within 0.05, a column shifted by one step or
-    # swapped with the other sub-env's 0 %
-    rows = np.abs(a["observations"] - b["observations"]).max(axis=2)
-    assert np.mean(rows < 0.05) > 0.85
-    np.testing.assert_allclose(a["rewards"], b["rewards"], atol=0.05)
-    np.testing.assert_allclose(a["values"], b["values"], atol=0.05)
-    np.testing.assert_allclose(a["returns"], b["returns"], atol=0.05)
+    # a column shifted by one step or swapped with the other sub-env's would differ by far more
+    np.testing.assert_allclose(a["observations"], b["observations"], atol=0.01)
+    np.testing.assert_allclose(a["rewards"], b["rewards"], atol=0.01)
+    np.testing.assert_allclose(a["values"], b["values"], atol=0.01)
+    np.testing.assert_allclose(a["returns"], b["returns"], atol=0.01)

@@ -10,8 +10,10 @@ update and everything after the rollout are SB3's.
 
 Two things differ from SB3's lockstep collection, both so that a run stays a function of its seed:
 
-* **Each sub-env draws its exploration noise from its own torch random stream** (seeded from the
-  algorithm's seed and the sub-env's index), so the order in which sub-envs answer does not matter.
+* **Each sub-env draws its exploration noise from its own random stream** (seeded from the algorithm's
+  seed and the sub-env's index), so the order in which sub-envs answer does not matter. For SB3's MLP
+  policy the action comes from a numpy copy of the weights (:mod:`knotenv.training.numpy_actor`, taken
+  at each rollout's start) and a numpy stream per sub-env; other policies use torch and a torch stream.
 * **VecNormalize's statistics are frozen during a rollout** and updated from the whole rollout at its end,
   column by column (SB3 updates them after every vector step, in arrival order here). Observations and
   rewards are normalized with the statistics of the rollout's start; the return used for reward scaling
@@ -34,6 +36,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv, VecNormalize, unwrap_vec_wrapper
 
 from knotenv.config import ConfigError
+from knotenv.training.numpy_actor import NumpyActor, supports
 
 SEED_STRIDE = 1_000_003  # per-sub-env torch streams: base * stride + index, never two sub-envs on one stream
 
@@ -63,10 +66,15 @@ class AsyncPPO(PPO):
             th.manual_seed(base * SEED_STRIDE + i)
             self._rng_states.append(th.get_rng_state())
         th.set_rng_state(keep)
+        self._np_streams = [np.random.default_rng(base * SEED_STRIDE + i) for i in range(self.n_envs)]
+        self._actor = None
         return out
 
-    def _act(self, i: int, obs: np.ndarray):
+    def _act(self, i: int, obs: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Action, value and log-probability for sub-env ``i`` from its own random stream."""
+        if self._actor is not None:
+            eps = self._np_streams[i].standard_normal(self.action_space.shape[0])
+            return self._actor.act(obs, eps)
         states = self._rng_states
         keep = th.get_rng_state()
         th.set_rng_state(states[i])
@@ -74,9 +82,11 @@ class AsyncPPO(PPO):
             action, value, log_prob = self.policy(th.as_tensor(obs[None], device=self.device))
         states[i] = th.get_rng_state()
         th.set_rng_state(keep)
-        return action.cpu().numpy()[0], value, log_prob
+        return action.cpu().numpy()[0], float(value.flatten()[0]), float(log_prob.flatten()[0])
 
     def _value(self, obs: np.ndarray) -> float:
+        if self._actor is not None:
+            return self._actor.mean_value(obs)[1]
         with th.no_grad():
             return self.policy.predict_values(th.as_tensor(obs[None], device=self.device))[0]
 
@@ -106,6 +116,8 @@ class AsyncPPO(PPO):
             return float(np.clip(r / np.sqrt(vn.ret_rms.var + vn.epsilon), -vn.clip_reward, vn.clip_reward))
 
         self.policy.set_training_mode(False)
+        # the weights are fixed until the rollout's update: one numpy copy serves all its steps
+        self._actor = NumpyActor(self.policy) if supports(self.policy) else None
         rollout_buffer.reset()
         callback.on_rollout_start()
         raw_seen = np.zeros((n_rollout_steps, n, *self._raw_obs.shape[1:]))
@@ -144,8 +156,8 @@ class AsyncPPO(PPO):
                 b.actions[k, i] = action
                 b.rewards[k, i] = r
                 b.episode_starts[k, i] = starts[i]
-                b.values[k, i] = value.flatten().cpu().numpy()[0]
-                b.log_probs[k, i] = log_prob.cpu().numpy()[0]
+                b.values[k, i] = value
+                b.log_probs[k, i] = log_prob
                 starts[i] = float(done)
                 done_last[i] = done
                 self._raw_obs[i] = new_obs
