@@ -32,6 +32,25 @@ def test_async_rollout_refuses_what_it_cannot_drive(over, words):
         resolve(CONFIGS / "default.yaml", {**ASYNC, **over})
 
 
+def test_async_rollout_refuses_sub_envs_that_cannot_collect():
+    """A SubprocVecEnv whose sub-envs lack RolloutWorker cannot play columns: refused before any step."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from knotenv.training.async_rollout import check_async
+    from knotenv.training.worker_rollout import RolloutWorker
+
+    bare = SubprocVecEnv([lambda: gym.make("Pendulum-v1")])
+    wrapped = SubprocVecEnv([lambda: RolloutWorker(gym.make("Pendulum-v1"))])
+    try:
+        with pytest.raises(ConfigError, match="RolloutWorker"):
+            check_async(bare)
+        check_async(wrapped)
+    finally:
+        bare.close()
+        wrapped.close()
+
+
 class _Keep:
     """Copies the rollout buffer and the observation statistics at the end of each rollout."""
 

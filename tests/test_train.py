@@ -313,9 +313,9 @@ def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monk
     made = []
     real = trainer.make_vec_env
 
-    def spy(cfg, n_envs, fidelity, randomize, seed, vec_env="dummy"):
+    def spy(cfg, n_envs, fidelity, randomize, seed, vec_env="dummy", collector=False):
         made.append((n_envs, vec_env))
-        return real(cfg, n_envs, fidelity, randomize, seed, vec_env)
+        return real(cfg, n_envs, fidelity, randomize, seed, vec_env, collector)
 
     monkeypatch.setattr(trainer, "make_vec_env", spy)
     over = {**TINY, "eval.episodes": 3, "eval.n_envs": 2, "checkpoint.freq": 0, "train.total_timesteps": 64}

@@ -1,7 +1,7 @@
 """Vectorized training/eval envs built from a :class:`~knotenv.training.config.TrainConfig`.
 
 Per sub-env: ``gym.make`` (``obs_mode``/``pixels`` too in the pixel modes) → ``ResidualAction``
-(residual mode) → SB3 ``Monitor``;
+(residual mode) → SB3 ``Monitor`` (→ ``RolloutWorker`` for async rollouts' training envs);
 then ``DummyVecEnv``/``SubprocVecEnv``/``RayVecEnv`` and optionally ``VecNormalize`` around
 the whole vector. The residual base therefore sees raw observations while the
 learned policy sees normalized ones.
@@ -17,16 +17,19 @@ from knotenv.configtree import to_dict
 from knotenv.training.config import TrainConfig
 
 
-def make_env(cfg: TrainConfig, fidelity: str, randomize: int) -> gym.Env:
+def make_env(cfg: TrainConfig, fidelity: str, randomize: int, collector: bool = False) -> gym.Env:
+    """One training or evaluation sub-env; ``collector``: wrapped to play async rollout columns itself."""
     import knotenv  # noqa: F401  (registers the env ids in a fresh subprocess)
     from knotenv.envs.wrappers import ResidualAction
+    from knotenv.training.worker_rollout import RolloutWorker
     from policies.loading import load_policy
 
     px = pixel_kwargs(cfg)
     env = gym.make(cfg.train.env_id, randomize=randomize, fidelity=fidelity, config=dict(cfg.env), **px)
     if cfg.train.mode == "residual":
         env = ResidualAction(env, load_policy(cfg.residual.base, env), cfg.residual.scale)
-    return Monitor(env)
+    env = Monitor(env)
+    return RolloutWorker(env) if collector else env
 
 
 def pixel_kwargs(cfg: TrainConfig) -> dict:
@@ -36,15 +39,21 @@ def pixel_kwargs(cfg: TrainConfig) -> dict:
     return {"obs_mode": cfg.train.obs_mode, "pixels": to_dict(cfg.pixels)}
 
 
-def _thunk(cfg: TrainConfig, fidelity: str, randomize: int):
-    return lambda: make_env(cfg, fidelity, randomize)
+def _thunk(cfg: TrainConfig, fidelity: str, randomize: int, collector: bool = False):
+    return lambda: make_env(cfg, fidelity, randomize, collector)
 
 
 def make_vec_env(
-    cfg: TrainConfig, n_envs: int, fidelity: str, randomize: int, seed: int, vec_env: str = "dummy"
+    cfg: TrainConfig,
+    n_envs: int,
+    fidelity: str,
+    randomize: int,
+    seed: int,
+    vec_env: str = "dummy",
+    collector: bool = False,
 ) -> VecEnv:
-    """``n_envs`` seeded sub-envs (seeds ``seed, seed+1, ...``) in one VecEnv."""
-    fns = [_thunk(cfg, fidelity, randomize) for _ in range(n_envs)]
+    """``n_envs`` seeded sub-envs (seeds ``seed, seed+1, ...``) in one VecEnv (``collector``: see make_env)."""
+    fns = [_thunk(cfg, fidelity, randomize, collector) for _ in range(n_envs)]
     if vec_env == "ray":
         from knotenv.distributed.ray_vec_env import RayVecEnv
 

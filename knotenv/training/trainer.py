@@ -222,7 +222,8 @@ def final_evaluation(
 
 def _make_envs(cfg: TrainConfig, seed: int):
     t = cfg.train
-    venv = make_vec_env(cfg, t.n_envs, t.fidelity, t.randomize, seed, t.vec_env)
+    collector = t.rollout == "async" and t.vec_env == "subproc"
+    venv = make_vec_env(cfg, t.n_envs, t.fidelity, t.randomize, seed, t.vec_env, collector=collector)
     eval_env = None
     if cfg.eval.freq > 0:
         e = cfg.eval
