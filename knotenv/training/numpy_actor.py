@@ -1,15 +1,15 @@
-"""The async rollout's per-step action, value and log-probability in numpy (``train.rollout = "async"``).
+"""A numpy copy of SB3's MLP actor-critic: the async rollout's per-step action, value and log-probability.
 
-An async rollout asks the policy for one sub-env's action at a time, so every env step pays one torch forward
-of a single observation. Between two such calls the core runs the sub-env workers, and the cold torch
-dispatch cost **0.75 ms of learner CPU per call** in the main job (0.2 ms in a hot loop): the largest part
-of the learner's 1.3 ms per env step outside the PPO update (docs/training.md). The weights do not change
-during a rollout, so :class:`NumpyActor` copies SB3's MLP actor-critic (flatten, two tanh MLPs, the action
-and value heads, the state-independent log std) once per rollout and evaluates it with a few numpy calls.
+An async rollout's column is played in the sub-env's worker process (:mod:`knotenv.training.worker_rollout`),
+one observation at a time. A torch forward of one observation cost **0.75 ms of CPU per call** there (with
+cold caches between the env's steps; 0.2 ms in a hot loop), so :class:`NumpyActor` copies the policy once
+per rollout (flatten, two MLPs, the action and value heads, the state-independent log std; the weights are
+frozen until the rollout's update) and evaluates it with a few numpy calls (0.08 ms). It pickles as plain
+numpy, which is how the learner sends it to the workers.
 
 The Gaussian draw is the caller's (:meth:`NumpyActor.act` takes the standard-normal ``eps``), and the
 log-probability is the Normal's own formula at ``mean + std * eps``. :func:`supports` names the policies this
-covers (SB3's ``MlpPolicy`` for Box actions, no gSDE, no squashing); anything else keeps the torch call.
+covers (SB3's ``MlpPolicy`` for Box actions, no gSDE, no squashing); async rollouts refuse the others.
 """
 
 from __future__ import annotations
