@@ -178,3 +178,37 @@ def test_async_rollout_collects_what_the_lockstep_one_does():
     np.testing.assert_allclose(a["rewards"], b["rewards"], atol=0.01)
     np.testing.assert_allclose(a["values"], b["values"], atol=0.01)
     np.testing.assert_allclose(a["returns"], b["returns"], atol=0.01)
+
+
+def test_evaluation_in_the_workers_matches_sb3s_evaluate_policy():
+    """The periodic evaluation's sub-envs play their episodes alone (callbacks.evaluate_in_workers): from the
+    same seeded envs and statistics, the first evaluation gives SB3's episodes (returns, lengths, successes)."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from knotenv.training import trainer
+    from knotenv.training.callbacks import evaluate_in_workers
+    from knotenv.training.envs import make_vec_env
+
+    cfg = resolve(CONFIGS / "default.yaml", {**ASYNC, "train.seed": 7})
+    out = []
+    for play in ("sb3", "workers"):
+        venv = make_vec_env(cfg, 2, "fast", 1, seed=7, vec_env="dummy", collector=True)
+        venv = trainer.normalize(venv, cfg, 0.995, training=False)
+        venv.obs_rms.mean[:] = 0.1  # statistics off their defaults, so a normalization slip would show
+        venv.obs_rms.var[:] = 2.0
+        model = trainer.build_model(cfg, venv, None)
+        succ = []
+
+        def cb(locals_, _globals, succ=succ):
+            if locals_["done"]:
+                succ.append(locals_["info"].get("is_success"))
+
+        fn = evaluate_policy if play == "sb3" else evaluate_in_workers
+        rewards, lengths = fn(
+            model, venv, n_eval_episodes=3, deterministic=True, return_episode_rewards=True, callback=cb
+        )
+        out.append((rewards, lengths, succ))
+        venv.close()
+    (r0, l0, s0), (r1, l1, s1) = out
+    assert l0 == l1 and s0 == s1 and len(l0) == 3
+    np.testing.assert_allclose(r0, r1, rtol=1e-4, atol=1e-4)

@@ -40,7 +40,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv, VecNormalize
 
 from knotenv.config import ConfigError
 from knotenv.training.numpy_actor import NumpyActor, supports
-from knotenv.training.worker_rollout import Column, ColumnSpec
+from knotenv.training.worker_rollout import Column, ColumnSpec, call_each
 
 SEED_STRIDE = 1_000_003  # per-sub-env streams: base * stride + index, never two sub-envs on one stream
 
@@ -100,8 +100,8 @@ class AsyncPPO(PPO):
         if vn is not None and vn.norm_reward:
             reward_norm = (float(vn.ret_rms.var), vn.epsilon, vn.clip_reward)
         starts = np.asarray(self._last_episode_starts, dtype=np.float32)
-        for i, remote in enumerate(sub.remotes):
-            spec = ColumnSpec(
+        specs = [
+            ColumnSpec(
                 n_rollout_steps,
                 actor,
                 self._rng_states[i],
@@ -112,8 +112,9 @@ class AsyncPPO(PPO):
                 obs_norm,
                 reward_norm,
             )
-            remote.send(("env_method", ("collect_rollout", (spec,), {})))
-        cols: list[Column] = [remote.recv() for remote in sub.remotes]
+            for i in range(n)
+        ]
+        cols: list[Column] = call_each(sub, "collect_rollout", [(spec,) for spec in specs])
 
         b = rollout_buffer
         for i, c in enumerate(cols):

@@ -9,9 +9,13 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common import callbacks as sb3_callbacks
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_wrapper
 
 from knotenv.training import run_dir as rd
 
@@ -92,17 +96,63 @@ class SuccessEvalCallback(EvalCallback):
             if "successes" in d:
                 self.evaluations_successes = [list(map(bool, s)) for s in d["successes"]]
 
+    def _in_workers(self) -> bool:
+        """Whether the eval sub-envs can play their episodes alone (:func:`evaluate_in_workers`)."""
+        from knotenv.training.numpy_actor import supports
+
+        env = self.eval_env
+        return (
+            self.deterministic
+            and isinstance(env.observation_space, spaces.Box)
+            and supports(self.model.policy)
+            and env.has_attr("play_episodes")
+        )
+
     def _on_training_start(self) -> None:
         # one evaluation of the untrained policy (a residual policy then shows its base's level)
         if self.at_start and self.eval_freq > 0 and self.num_timesteps == 0 and not self.evaluations_timesteps:
             self._on_step()  # n_calls is 0 here, so the frequency test passes
 
     def _on_step(self) -> bool:
-        cont = super()._on_step()
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0 and self._in_workers():
+            with mock.patch.object(sb3_callbacks, "evaluate_policy", evaluate_in_workers):
+                cont = super()._on_step()
+        else:
+            cont = super()._on_step()
         tmp = self.log_path + ".npz"
         if os.path.exists(tmp):
             os.replace(tmp, self.npz_path)
         return cont
+
+
+def evaluate_in_workers(model, env, n_eval_episodes, callback=None, **_) -> tuple[list, list]:
+    """SB3's ``evaluate_policy`` (deterministic, episode rewards and lengths) with each eval sub-env playing its
+    share of the episodes alone, from a numpy copy of the policy, with no message per step.
+
+    As SB3 does: the envs are reset first, sub-env ``i`` plays ``(n + i) // n_envs`` episodes, the returns and
+    lengths are Monitor's, and ``callback`` sees each episode's last info (the success buffer). The episodes are
+    listed in the order SB3 would finish them (by step, then sub-env). Unlike SB3, a sub-env stops at its last
+    episode instead of stepping on until the others finish theirs, so the next evaluation's episodes (reset with
+    the env's own random stream) can differ from the ones SB3 would play: the same seed still gives the same ones.
+    """
+    from knotenv.training.numpy_actor import NumpyActor
+    from knotenv.training.worker_rollout import call_each
+
+    vn = unwrap_vec_wrapper(env, VecNormalize)
+    raw = env.reset()
+    obs_norm = None
+    if vn is not None:
+        raw = vn.get_original_obs()  # the workers normalize with the (synced) statistics themselves
+        if vn.norm_obs:
+            obs_norm = (vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
+    actor, n = NumpyActor(model.policy), env.num_envs
+    targets = [(n_eval_episodes + i) // n for i in range(n)]
+    played = call_each(env, "play_episodes", [(actor, obs_norm, raw[i], targets[i]) for i in range(n)])
+    episodes = sorted((k, i, r, length, info) for i, eps in enumerate(played) for k, r, length, info in eps)
+    for *_, info in episodes:
+        if callback is not None:
+            callback({"info": info, "done": True}, {})
+    return [e[2] for e in episodes], [e[3] for e in episodes]
 
 
 def _cpu(proc) -> float:

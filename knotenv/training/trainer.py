@@ -228,7 +228,10 @@ def _make_envs(cfg: TrainConfig, seed: int):
     if cfg.eval.freq > 0:
         e = cfg.eval
         vec = "subproc" if e.n_envs > 1 else "dummy"
-        eval_env = make_vec_env(cfg, e.n_envs, e.fidelity, cfg.eval_randomize, seed + EVAL_SEED_OFFSET, vec)
+        # collector: the periodic evaluation's sub-envs play their episodes alone (callbacks.evaluate_in_workers)
+        eval_env = make_vec_env(
+            cfg, e.n_envs, e.fidelity, cfg.eval_randomize, seed + EVAL_SEED_OFFSET, vec, collector=t.obs_mode == "state"
+        )
     return venv, eval_env
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from knotenv.training.numpy_actor import NumpyActor
 
@@ -59,20 +60,51 @@ class Column:
     rng_state: dict
 
 
+def call_each(venv, method: str, args: list) -> list:
+    """``venv``'s sub-env ``i`` calls ``method(*args[i])``: all at once in a SubprocVecEnv's workers, else in turn."""
+    sub = venv.unwrapped if hasattr(venv, "unwrapped") else venv
+    if isinstance(sub, SubprocVecEnv):
+        for remote, a in zip(sub.remotes, args, strict=True):
+            remote.send(("env_method", (method, tuple(a), {})))
+        return [remote.recv() for remote in sub.remotes]
+    return [sub.env_method(method, *a, indices=[i])[0] for i, a in enumerate(args)]
+
+
+def _obs_normalizer(obs_norm):
+    if obs_norm is None:
+        return lambda x: np.asarray(x, dtype=np.float32)
+    mean, var, eps, clip = obs_norm
+    return lambda x: np.clip((x - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
+
+
 class RolloutWorker(gym.Wrapper):
-    """Pass-through wrapper whose :meth:`collect_rollout` plays a column where the env lives."""
+    """Pass-through wrapper whose :meth:`collect_rollout` plays a column where the env lives, and whose
+    :meth:`play_episodes` plays deterministic evaluation episodes there."""
+
+    def play_episodes(self, actor: NumpyActor, obs_norm, raw_obs: np.ndarray, n_episodes: int) -> list[tuple]:
+        """``n_episodes`` episodes from ``raw_obs`` with the mean action, reset as SB3's worker resets.
+
+        Returns one ``(steps from the start, Monitor's return, Monitor's length, info)`` per episode; ``info``
+        is the episode's last info without its terminal observation."""
+        norm, low, high = _obs_normalizer(obs_norm), self.action_space.low, self.action_space.high
+        out, raw, k = [], np.array(raw_obs, dtype=np.float64), 0
+        while len(out) < n_episodes:
+            mean, _ = actor.mean_value(norm(raw))
+            obs, _, terminated, truncated, info = self.env.step(np.clip(mean, low, high))
+            k += 1
+            if terminated or truncated:
+                ep = info["episode"]
+                out.append((k, float(ep["r"]), int(ep["l"]), {kk: v for kk, v in info.items() if kk != "episode"}))
+                obs, _ = self.env.reset()
+            raw = np.array(obs, dtype=np.float64)
+        return out
 
     def collect_rollout(self, spec: ColumnSpec) -> Column:
         n, env = spec.n_steps, self.env
         rng = np.random.default_rng()
         rng.bit_generator.state = spec.rng_state
         low, high = self.action_space.low, self.action_space.high
-
-        def norm_obs(x):
-            if spec.obs_norm is None:
-                return np.asarray(x, dtype=np.float32)
-            mean, var, eps, clip = spec.obs_norm
-            return np.clip((x - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
+        norm_obs = _obs_normalizer(spec.obs_norm)
 
         def norm_reward(r):
             if spec.reward_norm is None:
@@ -125,4 +157,4 @@ class RolloutWorker(gym.Wrapper):
         return Column(**cols, done_infos=done_infos, last_raw_obs=raw, last_ret=ret, rng_state=rng.bit_generator.state)
 
 
-__all__ = ["Column", "ColumnSpec", "RolloutWorker"]
+__all__ = ["Column", "ColumnSpec", "RolloutWorker", "call_each"]
