@@ -1,10 +1,10 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured on session 14's VM with idle cores (docs/training.md): 7 min
-# 21 s, of which training 6 min 18 s at 216.5 env steps/s (async rollouts, the graded fast yarn; session 13's
-# seed 1: 9 min 6 s in all; session 12's lockstep run: 12 min 6 s at 127.2) and the final evaluation 43 s;
-# expect more on busy shared cores.
+# during training by a nice-19 process). Measured on session 15's VM with idle cores (docs/training.md): 4 min
+# 22 s, of which training 3 min 23 s at 403.3 env steps/s (each sub-env plays its rollout columns and evaluation
+# episodes in its worker; a second run: 369.8, the VM slower) and the final evaluation 41 s; session 14: 7 min 21 s
+# at 216.5. Expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
@@ -17,9 +17,9 @@ train:
   total_timesteps: 80000
   n_envs: 2
   vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
-  rollout: async        # knotenv/training/async_rollout.py: each sub-env gets its next action as soon as it answers
-                        # (an episode's last step holds the whole pull test); 1.23x SB3's lockstep in the main job
-                        # (156.9 vs 127.2 env steps/s); eleven main-job runs learned alike (docs/training.md)
+  rollout: async        # knotenv/training/async_rollout.py: each sub-env plays its whole rollout column in its worker
+                        # (an episode's last step holds the whole pull test, so lockstep would idle a core); 2.77x
+                        # SB3's lockstep after the first rollout in the bench (501 vs 181 env steps/s; docs/training.md)
   seed: 0
 residual:
   base: scripted-symmetric
