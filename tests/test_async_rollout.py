@@ -33,7 +33,8 @@ def test_async_rollout_refuses_what_it_cannot_drive(over, words):
 
 
 def test_async_rollout_refuses_sub_envs_that_cannot_collect():
-    """A SubprocVecEnv whose sub-envs lack RolloutWorker cannot play columns: refused before any step."""
+    """A SubprocVecEnv whose sub-envs lack RolloutWorker, or a policy the numpy actor does not cover, cannot
+    play columns: refused before any step."""
     import gymnasium as gym
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
@@ -46,6 +47,11 @@ def test_async_rollout_refuses_sub_envs_that_cannot_collect():
         with pytest.raises(ConfigError, match="RolloutWorker"):
             check_async(bare)
         check_async(wrapped)
+        from stable_baselines3 import PPO
+
+        sde = PPO("MlpPolicy", wrapped, use_sde=True, n_steps=8, batch_size=8, device="cpu").policy
+        with pytest.raises(ConfigError, match="MLP policy"):  # the numpy actor cannot play gSDE noise
+            check_async(wrapped, sde)
     finally:
         bare.close()
         wrapped.close()
