@@ -307,7 +307,8 @@ def test_subproc_vec_env_gives_the_dummy_trajectories():
 
 
 def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monkeypatch):
-    """eval.n_envs=2: the periodic evaluation runs in two subprocesses and still records every episode."""
+    """eval.n_envs=2: the periodic evaluation runs in two subprocesses, each playing its episodes alone
+    (callbacks.evaluate_in_workers), and still records every episode."""
     import knotenv.training.trainer as trainer
 
     made = []
@@ -318,8 +319,19 @@ def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monk
         return real(cfg, n_envs, fidelity, randomize, seed, vec_env, collector)
 
     monkeypatch.setattr(trainer, "make_vec_env", spy)
+    import knotenv.training.callbacks as callbacks
+
+    played = []
+    real_eval = callbacks.evaluate_in_workers
+
+    def eval_spy(model, env, n_eval_episodes, **kw):
+        played.append(n_eval_episodes)
+        return real_eval(model, env, n_eval_episodes, **kw)
+
+    monkeypatch.setattr(callbacks, "evaluate_in_workers", eval_spy)
     over = {**TINY, "eval.episodes": 3, "eval.n_envs": 2, "checkpoint.freq": 0, "train.total_timesteps": 64}
     trainer.train_model(resolve(CONFIGS / "default.yaml", over), tmp_path / "run")
     assert made[1] == (2, "subproc")
+    assert played == [3, 3]  # both evaluations (at 0 and 64 steps) played in the eval workers
     with np.load(tmp_path / "run" / "eval" / "evaluations.npz") as d:
         assert list(d["timesteps"]) == [0, 64] and d["successes"].shape == (2, 3)
