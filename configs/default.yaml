@@ -3,7 +3,7 @@
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
 # during training by a nice-19 process). Measured on session 15's VM with idle cores (docs/training.md): 4 min
 # 22 s, of which training 3 min 23 s at 403.3 env steps/s (each sub-env plays its rollout columns and evaluation
-# episodes in its worker; a second run: 369.8, the VM slower) and the final evaluation 41 s; session 14: 7 min 21 s
+# episodes in its worker; two more runs: 369.8, the VM slower, and 406.5) and the final evaluation 41 s; session 14: 7 min 21 s
 # at 216.5. Expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
