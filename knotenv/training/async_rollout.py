@@ -40,7 +40,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv, VecNormalize
 
 from knotenv.config import ConfigError
 from knotenv.training.numpy_actor import NumpyActor, supports
-from knotenv.training.worker_rollout import Column, ColumnSpec, call_each
+from knotenv.training.worker_rollout import Column, ColumnSpec, call_each, frozen_obs_norm
 
 SEED_STRIDE = 1_000_003  # per-sub-env streams: base * stride + index, never two sub-envs on one stream
 
@@ -94,9 +94,7 @@ class AsyncPPO(PPO):
         rollout_buffer.reset()
         callback.on_rollout_start()
         actor = NumpyActor(self.policy)  # the weights are fixed until the rollout's update
-        obs_norm = reward_norm = None
-        if vn is not None and vn.norm_obs:
-            obs_norm = (vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
+        obs_norm, reward_norm = frozen_obs_norm(vn), None
         if vn is not None and vn.norm_reward:
             reward_norm = (float(vn.ret_rms.var), vn.epsilon, vn.clip_reward)
         starts = np.asarray(self._last_episode_starts, dtype=np.float32)

@@ -136,15 +136,13 @@ def evaluate_in_workers(model, env, n_eval_episodes, callback=None, **_) -> tupl
     the env's own random stream) can differ from the ones SB3 would play: the same seed still gives the same ones.
     """
     from knotenv.training.numpy_actor import NumpyActor
-    from knotenv.training.worker_rollout import call_each
+    from knotenv.training.worker_rollout import call_each, frozen_obs_norm
 
     vn = unwrap_vec_wrapper(env, VecNormalize)
     raw = env.reset()
-    obs_norm = None
     if vn is not None:
         raw = vn.get_original_obs()  # the workers normalize with the (synced) statistics themselves
-        if vn.norm_obs:
-            obs_norm = (vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
+    obs_norm = frozen_obs_norm(vn)
     actor, n = NumpyActor(model.policy), env.num_envs
     targets = [(n_eval_episodes + i) // n for i in range(n)]
     played = call_each(env, "play_episodes", [(actor, obs_norm, raw[i], targets[i]) for i in range(n)])

@@ -70,6 +70,13 @@ def call_each(venv, method: str, args: list) -> list:
     return [sub.env_method(method, *a, indices=[i])[0] for i, a in enumerate(args)]
 
 
+def frozen_obs_norm(vn) -> tuple | None:
+    """A VecNormalize's observation statistics as :class:`ColumnSpec` and ``play_episodes`` take them (or None)."""
+    if vn is None or not vn.norm_obs:
+        return None
+    return (vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs)
+
+
 def _obs_normalizer(obs_norm):
     if obs_norm is None:
         return lambda x: np.asarray(x, dtype=np.float32)
@@ -157,4 +164,4 @@ class RolloutWorker(gym.Wrapper):
         return Column(**cols, done_infos=done_infos, last_raw_obs=raw, last_ret=ret, rng_state=rng.bit_generator.state)
 
 
-__all__ = ["Column", "ColumnSpec", "RolloutWorker", "call_each"]
+__all__ = ["Column", "ColumnSpec", "RolloutWorker", "call_each", "frozen_obs_norm"]
