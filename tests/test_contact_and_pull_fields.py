@@ -102,3 +102,12 @@ def test_noslip_phase_changes_the_scripted_trajectory():
         return obs
 
     assert not np.allclose(run("always"), run("pull"), atol=1e-9)
+
+
+def test_the_scene_names_its_contact_mixing_rules():
+    """contacts.py relies on max friction and averaged solref/solimp at equal priority (MuJoCo 4.1's global rules)."""
+    import mujoco
+
+    m = _model(None)
+    assert m.opt.fricmix == mujoco.mjtFricMix.mjFRICMIX_MAX
+    assert m.opt.solmix == mujoco.mjtSolMix.mjSOLMIX_AVERAGE

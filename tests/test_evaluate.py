@@ -13,6 +13,7 @@ import sys
 from statistics import NormalDist
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from rich.console import Console
@@ -198,7 +199,7 @@ def test_side_by_side_report_json_and_table(tmp_path):
     assert "--policy random --policy scripted-symmetric" in data["command"]
     assert "task.time_limit=0.5" in data["command"]
     assert {"cpu_model", "cpu_count", "python", "versions"} <= set(data["machine"])
-    assert data["machine"]["versions"]["mujoco"] == "4.0.1"
+    assert data["machine"]["versions"]["mujoco"] == mujoco.__version__
     assert (data["env"], data["randomize"], data["fidelity"], data["episodes"], data["seed"]) == (ENV, 0, "fast", 1, 0)
     text = console.file.getvalue()
     assert "random" in text and "scripted-symmetric" in text and "success rate" in text

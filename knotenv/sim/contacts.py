@@ -2,8 +2,9 @@
 
 MuJoCo combines the parameters of two touching geoms as follows: if their
 ``priority`` differs, the higher-priority geom's friction, solref and solimp are
-used; if it is equal, friction is the element-wise *max* and solref/solimp are
-mixed by ``solmix``. Max-combination would make every yarn contact as grippy as
+used; if it is equal, friction is the element-wise *max* (``opt.fricmix``, default) and solref/solimp
+are averaged (``opt.solmix``, default; MuJoCo 4.1 replaced the per-geom ``solmix`` weights, which
+were all 1 here, by these global rules). Max-combination would make every yarn contact as grippy as
 the grippiest partner, so the scene sets the mechanism deliberately:
 
 * every geom that touches the yarn (warps, fell and weft, finger pads, pusher
@@ -15,7 +16,7 @@ the grippiest partner, so the scene sets the mechanism deliberately:
 * all of these geoms carry the stiff contact crutch ``sim.contact_solref`` and
   ``sim.contact_solimp`` (identical on both sides, so no mixing happens), except the
   neighbour knot (loom only), whose compliant ``fell.neighbour_knot_solref``/``solimp``
-  rule its contacts with the yarn (its priority is higher) and are mixed 1:1 with the
+  rule its contacts with the yarn (its priority is higher) and are averaged with the
   tools' (equal priority).
 """
 
@@ -53,6 +54,8 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
     }
     solref = [cfg.sim.contact_solref, 1.0]
     solimp = list(cfg.sim.contact_solimp)
+    spec.option.fricmix = mujoco.mjtFricMix.mjFRICMIX_MAX  # the rules this module is written for (MuJoCo's defaults)
+    spec.option.solmix = mujoco.mjtSolMix.mjSOLMIX_AVERAGE
     for g in spec.geoms:
         if g.contype == 0 and g.conaffinity == 0:
             continue
@@ -67,4 +70,3 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
             g.solref, g.solimp = [cfg.fell.neighbour_knot_solref, 1.0], list(cfg.fell.neighbour_knot_solimp)
         else:
             g.solref, g.solimp = solref, solimp
-        g.solmix = 1.0
