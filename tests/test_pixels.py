@@ -176,6 +176,18 @@ def test_image_follows_the_yarn(gl):
         assert (d[..., 3 * k : 3 * k + 3].max(axis=-1) > 30).mean() > 0.01, f"{cam} image did not change"
 
 
+def test_mesh_stacks_sets_the_capsule_caps(gl):
+    """``mesh_stacks`` reaches the renderer: more stacks give a (slightly) different image of the same state."""
+    images = []
+    for stacks in (2, 8):
+        env = make("pixels", pixels={"mesh_stacks": stacks})
+        env.reset(seed=0)
+        images.append(env.unwrapped.pixel_obs.render_frame().astype(int))
+        env.close()
+    assert not np.array_equal(images[0], images[1])
+    assert np.abs(images[0] - images[1]).mean() < 2.0  # the caps only: the scene looks the same
+
+
 def test_frame_stack_holds_the_last_frames(gl):
     env = make("pixels", pixels={"frame_stack": 2})
     o0, _ = env.reset(seed=0)

@@ -11,7 +11,7 @@ Following Gymnasium's ``AddRenderObservation`` and SB3's conventions:
 oldest frame first). One ``mujoco.Renderer`` per env, reused across steps and
 resets, recreated only when the env recompiles its model (every reset at
 randomize >= 1, because the physics randomization rebuilds the scene). The
-render settings (no shadows, no MSAA, coarser capsule meshes, an offscreen
+render settings (no shadows, no MSAA, coarser capsule meshes and 2-stack caps, an offscreen
 buffer of the image size) are what makes 84 × 84 cheap with software GL; they
 are set on the model only while the renderer's GL context is created.
 
@@ -104,7 +104,7 @@ class PixelObservations:
         h, w = c.resolution
         q, g = m.vis.quality, m.vis.global_
         saved = (q.offsamples, q.numslices, q.numstacks, g.offwidth, g.offheight)
-        q.offsamples, q.numslices, q.numstacks = c.multisample, c.mesh_slices, max(2, c.mesh_slices // 2)
+        q.offsamples, q.numslices, q.numstacks = c.multisample, c.mesh_slices, c.mesh_stacks
         g.offwidth, g.offheight = w, h
         try:
             # a scene buffer for this model's geoms, not MuJoCo's 10 000 (48 ms to allocate, on every reset at L>=1)
