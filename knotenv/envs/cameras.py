@@ -75,7 +75,7 @@ class PixelsConfig:
     multisample: int = F(0, 0, 16, "MSAA samples of the offscreen buffer")
     mesh_slices: int = F(8, 4, 64, "slices of the built-in capsule meshes (scene: 28; each ~1 mm yarn is 2-3 px)")
     mesh_stacks: int = F(
-        2, 2, 32, "stacks of the capsules' end caps (was slices // 2 = 4: the render costs ~1.4x; 0.2 % of pixels differ)"
+        2, 2, 32, "stacks of the capsules' end caps (4, slices // 2, cost ~1.4x the render; 0.2 % of pixels differ)"
     )
     randomize_appearance: bool = F(True, doc="at randomize >= 1: colours, lighting, camera jitter")
     closeup: CameraConfig = field(default_factory=_closeup)
