@@ -20,6 +20,7 @@ import numpy as np
 
 from knotenv.config import ACTION_MODES, ActionConfig
 from knotenv.sim.actuators import GRIP, HINGE, Actuator, from_action, to_action
+from knotenv.sim.fast import clip
 
 
 def speed_field(a: Actuator) -> str:
@@ -57,6 +58,7 @@ class ActionMap:
         self.sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in actuators])
         self.max_step = speeds(actuators, cfg) * dt  # SI target change per env step
         self.target = self.home.copy()
+        self._half_span = 0.5 * (self.hi - self.lo)  # from_action's scale, kept: (x * 0.5) * y == x * (0.5 * y)
 
     def reset(self) -> None:
         self.target = self.home.copy()
@@ -65,11 +67,11 @@ class ActionMap:
         """SI targets for this step's action (in [-1, 1]); updates the held targets."""
         a = np.asarray(action, dtype=np.float64)
         if self.mode == "delta":
-            new = np.clip(self.target + self.sign * a * self.max_step, self.lo, self.hi)
+            new = clip(self.target + self.sign * a * self.max_step, self.lo, self.hi)
         else:
-            new = from_action(self.actuators, a)
+            new = self.lo + (self.sign * a + 1.0) * self._half_span  # from_action, without its per-call lookup
             if self.slew:
-                new = self.target + np.clip(new - self.target, -self.max_step, self.max_step)
+                new = self.target + clip(new - self.target, -self.max_step, self.max_step)
         self.target = new
         return new
 

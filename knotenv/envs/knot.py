@@ -63,9 +63,10 @@ from knotenv.envs.weaver_clear import move_weaver_clear
 from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.pulltest import CLEARANCE, PullResult, pull_test, weaver_clearance
-from knotenv.knots.state import KnotState, knot_gap, knot_wraps, observe_knot
+from knotenv.knots.state import KnotState, knot_gap, knot_wraps, observe_knot, with_wraps
 from knotenv.sim import neighbour_knot
 from knotenv.sim.actuators import Actuator, from_action, to_action
+from knotenv.sim.fast import clip
 from knotenv.sim.scene import GRASPS
 from knotenv.sim.simulator import Simulator
 
@@ -241,7 +242,7 @@ class KnotEnv(gym.Env):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"action must be finite, got {a}")
             raise ValueError(f"action must lie in [-1, 1], got min {a.min():.3g} max {a.max():.3g}")
-        ctrl = self.actions.ctrl(np.clip(a, -1.0, 1.0))
+        ctrl = self.actions.ctrl(clip(a, -1.0, 1.0))
         self.sim.set_ctrl(ctrl)
         ok = self.sim.step()
         task = self.cfg.task
@@ -357,7 +358,7 @@ class KnotEnv(gym.Env):
             return
         w = self._snap["warps"]
         tl, tr = self.sim.target_warps
-        self._knot = dataclasses.replace(self._knot, wraps=knot_wraps(self._snap["yarn"], w[tl], w[tr]))
+        self._knot = with_wraps(self._knot, knot_wraps(self._snap["yarn"], w[tl], w[tr]))
 
     def _current_gap(self) -> float | None:
         """The knot's gap now, or None while the yarn has no knot class (no knot, no gap to judge)."""
@@ -382,9 +383,9 @@ class KnotEnv(gym.Env):
     def _check_failure(self) -> str | None:
         snap = self._snap
         d = snap["yarn"] - self.knot_site
-        if np.max(np.einsum("ij,ij->i", d, d)) > DROP_DISTANCE**2:
+        if np.einsum("ij,ij->i", d, d).max() > DROP_DISTANCE**2:
             return "yarn dropped"
-        if np.max(snap["tensions"]) > self.cfg.warp.break_tension:
+        if snap["tensions"].max() > self.cfg.warp.break_tension:
             return "warp tension over break limit"
         if self._first_grasp is not None and not self._held(snap["grasps"]) and self._knot.knot_class == "none":
             if self._loose_since is None:
@@ -457,20 +458,20 @@ class KnotEnv(gym.Env):
         s, t = self.sim, self.cfg.task
         site = self.knot_site
         lo, hi = s.ctrl_lo, s.ctrl_hi
-        q = 2.0 * (s.joint_positions() - lo) / (hi - lo) - 1.0
-        qd = s.joint_velocities() / (hi - lo) / 10.0
+        span = hi - lo
+        q = 2.0 * (s.joint_positions() - lo) / span - 1.0
+        qd = s.joint_velocities() / span / 10.0
         yarn = self._snap["yarn"]
         idx = _keypoints(len(yarn), t.yarn_keypoints)
         w = self._snap["warps"]
         tl, tr = s.target_warps
         widx = _keypoints(w.shape[1], t.warp_keypoints)
         g = self._snap["grasps"]
+        points = np.concatenate((yarn[idx], w[tl, widx], w[tr, widx]))  # yarn, left, right keypoints: one pass
         parts = [
             q,
             qd,
-            ((yarn[idx] - site) * 1e3).ravel(),
-            ((w[tl, widx] - site) * 1e3).ravel(),
-            ((w[tr, widx] - site) * 1e3).ravel(),
+            ((points - site) * 1e3).ravel(),
             np.array([g[name] for name, *_ in GRASPS], dtype=float),
             np.asarray(self._knot.wraps, dtype=float),
             np.array([s.time / t.time_limit]),

@@ -37,11 +37,12 @@ def reward_terms(
     nominal_tension: float,
     action: np.ndarray,
 ) -> dict[str, float]:
-    over = float(np.max(np.maximum(tensions - nominal_tension, 0.0)) / nominal_tension) if len(tensions) else 0.0
+    # (ndarray methods and add.reduce: the same numbers as np.max / np.mean without their wrappers, every step)
+    over = float(np.maximum(tensions - nominal_tension, 0.0).max() / nominal_tension) if len(tensions) else 0.0
     return {
         "progress": cfg.w_progress * (phi - phi_prev),
         "success": cfg.w_success * float(success),
         "tension": -cfg.w_tension * over,
-        "action": -cfg.w_action * float(np.mean(np.square(action))),
+        "action": -cfg.w_action * float(np.add.reduce(np.square(action), axis=None) / np.size(action)),
         "failure": -cfg.w_failure * float(failure),
     }

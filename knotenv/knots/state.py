@@ -22,6 +22,15 @@ class KnotState:
     span: tuple = ()  # (first, last) yarn point of the interlaced part (topology.knot_span)
 
 
+def with_wraps(k: KnotState, wraps: tuple) -> KnotState:
+    """``dataclasses.replace(k, wraps=wraps)`` without the frozen ``__init__`` (0.7 µs instead of 3.3; every env step
+    while the yarn is held)."""
+    new = object.__new__(KnotState)
+    new.__dict__.update(k.__dict__)
+    new.__dict__["wraps"] = wraps
+    return new
+
+
 def knot_points(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, radius: float, *, xy=None) -> np.ndarray:
     """Yarn points within ``radius`` (in xy) of either target warp at their height (``xy``: each warp's
     (x, y) at these points, if known)."""
@@ -49,23 +58,29 @@ def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: 
 def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[float, float]:
     """The wraps alone (turns about each target warp), the same numbers as :func:`observe_knot`'s.
 
-    The env's every-step path (``task.knot_check_every``): :func:`~knotenv.knots.topology.winding_pair` on the
-    warps sampled straight from their columns, for warps that come bottom to top (a simulated warp does; others
-    go through :func:`~knotenv.knots.topology.warp_line` and :func:`~knotenv.knots.topology.sample_warps`).
+    The env's every-step path (``task.knot_check_every``): the arithmetic of
+    :func:`~knotenv.knots.topology.winding_pair` in one pass over preallocated rows, on the warps sampled
+    straight from their columns, for warps that come bottom to top (a simulated warp does; others go through
+    :func:`~knotenv.knots.topology.warp_line` and :func:`~knotenv.knots.topology.sample_warps`). Bit-identical
+    to ``winding_pair`` (tested); it saves the intermediate arrays, a third of this per-step cost.
     """
     lz, rz = left[:, 2], right[:, 2]
-    if not ((lz[1:] >= lz[:-1]).all() and (rz[1:] >= rz[:-1]).all()):
+    if not (topology.ascending(lz) and topology.ascending(rz)):
         return topology.winding_pair(
             yarn, topology.sample_warps(yarn, topology.warp_line(left), topology.warp_line(right))
         )
     z = yarn[:, 2]
-    at = topology.WarpSamples(
-        np.interp(z, lz, left[:, 0]),
-        np.interp(z, lz, left[:, 1]),
-        np.interp(z, rz, right[:, 0]),
-        np.interp(z, rz, right[:, 1]),
-    )
-    return topology.winding_pair(yarn, at)
+    dx, dy = np.empty((2, len(z))), np.empty((2, len(z)))
+    dx[0], dy[0] = np.interp(z, lz, left[:, 0]), np.interp(z, lz, left[:, 1])
+    dx[1], dy[1] = np.interp(z, rz, right[:, 0]), np.interp(z, rz, right[:, 1])
+    np.subtract(yarn[:, 0], dx, out=dx)
+    np.subtract(yarn[:, 1], dy, out=dy)
+    da = np.diff(np.arctan2(dy, dx, out=dx), axis=1)
+    da += np.pi
+    np.remainder(da, 2.0 * np.pi, out=da)
+    da -= np.pi
+    left_turns, right_turns = da.sum(axis=1) / (2.0 * np.pi)
+    return float(left_turns), float(right_turns)
 
 
 def knot_gap(

@@ -113,6 +113,13 @@ def _points(a: np.ndarray) -> np.ndarray:
     return p
 
 
+def ascending(z: np.ndarray) -> bool:
+    """``(z[1:] >= z[:-1]).all()`` for a short 1-D array (a warp's handful of heights), as Python floats: 0.3 µs
+    instead of 1.2 (the env asks every step). With a NaN the two may differ, but then the state is unstable."""
+    zl = z.tolist()
+    return zl == sorted(zl)
+
+
 class WarpLine(NamedTuple):
     """A warp centre-line sorted by height, ready for :func:`warp_xy` (from :func:`warp_line`)."""
 
@@ -131,7 +138,7 @@ def warp_line(warp) -> WarpLine:
         return warp
     w = _points(warp)
     z = w[:, 2]
-    if not (z[1:] >= z[:-1]).all():  # a simulated warp comes bottom to top already: no sort needed
+    if not ascending(z):  # a simulated warp comes bottom to top already: no sort needed
         w = w[np.argsort(z, kind="stable")]
     x, y, z = w.T.copy()  # one copy, three contiguous rows
     return WarpLine(z, x, y)

@@ -8,7 +8,6 @@ builders, and the env's action and observation layouts are derived from it.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -63,9 +62,25 @@ def from_action(acts: tuple[Actuator, ...], action: np.ndarray) -> np.ndarray:
     return lo + (sign * np.asarray(action, dtype=np.float64) + 1.0) * 0.5 * (hi - lo)
 
 
-@functools.cache
+_ARRAYS: dict[int, tuple] = {}  # id(list) -> (list, arrays): the list is kept, so its id is never reused
+
+
 def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Low, high and sign arrays of a drive list (built once per list: the env maps an action every step)."""
+    """Low, high and sign arrays of a drive list (built once per list: the env maps an action every step).
+
+    Looked up by identity: a ``functools.cache`` hashed all 12 frozen drives on every call (4 µs per action).
+    """
+    hit = _ARRAYS.get(id(acts))
+    if hit is not None and hit[0] is acts:
+        return hit[1]
+    out = _build_arrays(acts)
+    if len(_ARRAYS) > 1024:  # envs rebuilt on every randomized reset: keep the cache bounded
+        _ARRAYS.clear()
+    _ARRAYS[id(acts)] = (acts, out)
+    return out
+
+
+def _build_arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     lo = np.array([a.low for a in acts])
     hi = np.array([a.high for a in acts])
     sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in acts])

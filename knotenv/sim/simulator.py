@@ -14,6 +14,7 @@ import numpy as np
 from knotenv.config import KnotEnvConfig
 from knotenv.sim import neighbour_knot, warps, weaver
 from knotenv.sim.actuators import describe
+from knotenv.sim.fast import clip
 from knotenv.sim.posing import inverted_u, pose_yarn
 from knotenv.sim.scene import GRASPS, ScenePose, build_scene
 from knotenv.sim.yarn import segment_lengths, segment_nodes
@@ -230,7 +231,7 @@ class Simulator:
 
     # ------------------------------------------------------------------ stepping
     def set_ctrl(self, targets: np.ndarray):
-        self.data.ctrl[self.act_ids] = np.clip(targets, self.ctrl_lo, self.ctrl_hi)
+        self.data.ctrl[self.act_ids] = clip(targets, self.ctrl_lo, self.ctrl_hi)
 
     def step(self, n: int | None = None) -> bool:
         """Advance ``n`` physics steps (default ``frame_skip``). Returns False if it went unstable."""
@@ -250,10 +251,10 @@ class Simulator:
         resets a bad state to qpos0 with a warning (which then looks fine), so the warnings are the check; a
         finite qacc under the bound keeps the last substep's integrated qpos and qvel finite.
         """
-        if any(w.number for w in self._bad_state):
+        bad = self._bad_state
+        if bad[0].number or bad[1].number or bad[2].number:
             return False
-        qacc = self._views.qacc
-        return bool(max(qacc.max(), -qacc.min()) < self.max_qacc)  # False for NaN
+        return bool(np.abs(self._views.qacc).max() < self.max_qacc)  # False for NaN
 
     # ------------------------------------------------------------------ grasps
     def update_grasps(self):
@@ -356,10 +357,10 @@ class Simulator:
         return self._eq_forces
 
     def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self.act_joint_qpos].copy()
+        return self._views.qpos[self.act_joint_qpos]  # (a fancy index copies)
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self.act_joint_dof].copy()
+        return self._views.qvel[self.act_joint_dof]
 
     def site(self, name: str) -> np.ndarray:
         return self.data.site(name).xpos.copy()

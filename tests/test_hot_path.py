@@ -1,0 +1,56 @@
+"""The per-step shortcuts of issue #12 give exactly the numbers of the numpy calls they replace.
+
+(The env's overhead budget at fast fidelity is 10 % of ``mj_step``; these helpers keep it there, and a
+bit-identical trajectory keeps every recorded result valid.)
+"""
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+
+import knotenv  # noqa: F401
+from knotenv.knots import topology
+from knotenv.knots.state import knot_wraps, with_wraps
+from knotenv.sim.fast import clip
+from policies.scripted import SymmetricKnotPolicy
+
+
+def test_clip_is_np_clip():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.normal(0, 2, 200), [-0.0, 0.0, 1.0, -1.0, np.inf, -np.inf]])
+    lo, hi = rng.uniform(-1.5, 0, x.size), rng.uniform(0, 1.5, x.size)
+    assert np.array_equal(clip(x, lo, hi), np.clip(x, lo, hi))
+    assert np.array_equal(clip(x, -1.0, 1.0), np.clip(x, -1.0, 1.0))
+    assert np.isnan(clip(np.array([np.nan]), -1.0, 1.0)[0])
+
+
+def test_ascending_is_the_numpy_check():
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        z = rng.integers(0, 4, rng.integers(1, 10)).astype(float)  # ties and both orders
+        assert topology.ascending(z) == bool((z[1:] >= z[:-1]).all())
+
+
+def test_with_wraps_is_dataclasses_replace():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast")
+    env.reset(seed=0)
+    k = env.unwrapped._knot
+    new = with_wraps(k, (0.25, -0.5))
+    assert new == dataclasses.replace(k, wraps=(0.25, -0.5)) and new is not k and k.wraps != (0.25, -0.5)
+
+
+def test_knot_wraps_match_the_full_observation_bit_for_bit():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", randomize=1)
+    obs, _ = env.reset(seed=3)
+    u = env.unwrapped
+    policy = SymmetricKnotPolicy(env)
+    tl, tr = u.sim.target_warps
+    for step in range(120):
+        obs, *_ = env.step(policy.predict(obs)[0])
+        if step % 10 == 0:
+            y, w = u.sim.yarn_points(), u.sim.warp_points()
+            left, right = topology.warp_line(w[tl]), topology.warp_line(w[tr])
+            assert knot_wraps(y, w[tl], w[tr]) == topology.winding_pair(y, topology.sample_warps(y, left, right))
+    flipped = knot_wraps(y, w[tl][::-1], w[tr][::-1])  # warps top to bottom: the sorting path, same turns
+    assert np.allclose(flipped, knot_wraps(y, w[tl], w[tr]), atol=1e-12)
