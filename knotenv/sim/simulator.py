@@ -328,7 +328,7 @@ class Simulator:
         v = self._views
         c = v.geom_xpos[self._wg]
         ax = v.geom_xmat[self._wg, 2::3] * self._wsign_half
-        return (self._wmat @ np.vstack([c - ax, c + ax])).reshape(self.n_warps, self.warp_points_m, 3)
+        return (self._wmat @ np.concatenate((c - ax, c + ax))).reshape(self.n_warps, self.warp_points_m, 3)
 
     def warp_tensions(self) -> np.ndarray:
         """(W,) tension of each warp, N: magnitude of the force at its top pin.
