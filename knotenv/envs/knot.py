@@ -142,7 +142,7 @@ class KnotEnv(gym.Env):
         self.render_mode = render_mode
         self.camera = camera
         self._renderer = None
-        self._knot_site = None
+        self._knot_site, self._knot_site_z = None, None
         self.cfg = self.base_cfg
         self.sim = Simulator(self.cfg)
         t = self.cfg.task
@@ -173,9 +173,10 @@ class KnotEnv(gym.Env):
         """Where the knot is tied: above the pair's middle at ``weaver.knot_height`` over the fell (read-only)."""
         z = self.cfg.fell.z_top + self.cfg.weaver.knot_height
         site = self._knot_site
-        if site is None or site[2] != z:
+        if site is None or self._knot_site_z != z:  # (a float compare: this runs several times a step)
             site = self._knot_site = np.array([0.0, 0.0, z])
             site.flags.writeable = False
+            self._knot_site_z = z
         return site
 
     @property

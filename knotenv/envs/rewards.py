@@ -20,7 +20,8 @@ from knotenv.config import TaskConfig
 
 def potential(knot_class: str, wraps, seated: bool, cfg: TaskConfig) -> float:
     """φ: the mean clipped winding over the target warps, + 0.5 for the target class, + ``w_seated`` if seated."""
-    left, right = (min(abs(float(x)), 1.0) for x in wraps)  # two numbers: plain floats, no array round trip
+    left, right = wraps  # two numbers: plain floats, no array round trip (and no generator: every step)
+    left, right = min(abs(float(left)), 1.0), min(abs(float(right)), 1.0)
     w = (left + right) / 2
     hit = knot_class == cfg.target
     return float(w + 0.5 * hit + cfg.w_seated * (hit and seated))

@@ -52,6 +52,9 @@ class Simulator:
         m = self.model
         name = mujoco.mj_name2id
         self.frame_skip = cfg.sim.frame_skip
+        # the step and control period as plain floats (model.opt is a bound struct: slow to read every step)
+        self._timestep = float(cfg.sim.timestep)
+        self._dt = self._timestep * self.frame_skip
         self.actuator_names = tuple(f"weaver/{a}" for a in weaver.ACTUATORS)
         self.act_ids = np.array([name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in self.actuator_names])
         self.actuators = describe(m, weaver.ACTUATORS, "weaver/")
@@ -93,6 +96,9 @@ class Simulator:
                 name(m, mujoco.mjtObj.mjOBJ_SITE, end),
             )
         self._pile_eqs = {self.grasps["pile_0"][0], self.grasps["pile_1"][0]}
+        self._grasp_list = list(self.grasps.values())  # update_grasps reads every jaw and grasp at once
+        self._grasp_eq = np.array([g[0] for g in self._grasp_list])
+        self._grasp_jaw = np.array([g[2] for g in self._grasp_list])
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
         self._handler_eqs = list(self.handlers.values())
         self.neighbour_geoms = neighbour_knot.geom_ids(m)
@@ -148,11 +154,11 @@ class Simulator:
     # ------------------------------------------------------------------ time and state
     @property
     def timestep(self) -> float:
-        return self.model.opt.timestep
+        return self._timestep
 
     @property
     def dt(self) -> float:
-        return self.model.opt.timestep * self.frame_skip
+        return self._dt
 
     @property
     def time(self) -> float:
@@ -262,9 +268,9 @@ class Simulator:
         m, d = self.model, self.data
         cap = self.cfg.weaver.grip_capture
         qpos, ga = self._views.qpos, self._views.eq_active
-        for eq_id, site, jaw_q, end in self.grasps.values():
-            jaw = qpos[jaw_q]
-            if ga[eq_id]:
+        jaws, on = qpos[self._grasp_jaw].tolist(), ga[self._grasp_eq].tolist()  # Python numbers: cheap compares
+        for (eq_id, site, _, end), jaw, active in zip(self._grasp_list, jaws, on, strict=True):
+            if active:
                 if jaw > 0.5 * self.jaw_open:
                     ga[eq_id] = 0
                 continue
@@ -292,7 +298,7 @@ class Simulator:
         """
         hold = self.cfg.weaver.handler_hold
         ga = self._views.eq_active
-        if hold <= 0.0 or not ga[self._handler_eqs].any() or self.data.nefc == 0:
+        if hold <= 0.0 or not any(ga[e] for e in self._handler_eqs) or self.data.nefc == 0:
             return
         force = self.equality_forces()
         for eq in self._handler_eqs:
