@@ -473,10 +473,8 @@ class KnotEnv(gym.Env):
             q,
             qd,
             ((points - site) * 1e3).ravel(),
-            np.array([g[name] for name, *_ in GRASPS], dtype=float),
-            np.asarray(self._knot.wraps, dtype=float),
-            np.array([s.time / t.time_limit]),
-        ]
+            np.array([*(g[name] for name in _GRASP_NAMES), *self._knot.wraps, s.time / t.time_limit], dtype=float),
+        ]  # grip states, wraps and time in one array
         if t.learning_obs:
             parts += [
                 self.actions.normalized_targets(),
@@ -552,6 +550,9 @@ class KnotEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+_GRASP_NAMES = tuple(name for name, *_ in GRASPS)  # the grip_state fields, in observation order
 
 
 @functools.cache
