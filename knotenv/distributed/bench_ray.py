@@ -8,9 +8,10 @@
    over serial (end to end, and without the one-off actor start-up), episodes per hour of 2 workers
    over 1.
 2. Training: residual PPO (``configs/default.yaml``, 2 sub-envs, fast, randomize 2, no periodic or
-   final eval) for ``--steps`` env steps with ``vec_env=dummy`` and ``vec_env=ray`` (1 env per actor);
-   ratio of SB3's env steps per wall second. Also raw stepping (random actions, no learning) of
-   DummyVecEnv(2) and RayVecEnv(2) in 1 and 2 actors.
+   final eval) for ``--steps`` env steps with ``vec_env=dummy`` and ``vec_env=ray`` (1 env per actor), both in
+   SB3's lockstep rollouts, and ``vec_env=ray`` with ``train.rollout=async`` (each actor plays its sub-env's
+   rollout column, the main job's mode); ratios of SB3's env steps per wall second. Also raw stepping (random
+   actions, no learning) of DummyVecEnv(2) and RayVecEnv(2) in 1 and 2 actors.
 3. Bytes per env step between driver and actors: the pickled action slice sent and the pickled
    (obs, reward, done, info) returned, per env.
 
@@ -100,7 +101,7 @@ def bench_eval(episodes: int, randomize: int, fidelity: str, repeats: int = 1) -
     return out
 
 
-def _cfg(vec: str, steps: int, envs_per_actor: int = 0):
+def _cfg(vec: str, steps: int, envs_per_actor: int = 0, rollout: str = "lockstep"):
     from knotenv.training.config import resolve
 
     over = {
@@ -113,7 +114,7 @@ def _cfg(vec: str, steps: int, envs_per_actor: int = 0):
         "eval.freq": 0,
         "checkpoint.freq": 0,
         "final_eval.episodes": 0,
-        "train.rollout": "lockstep",  # the vec envs compared on the same footing (async needs subproc)
+        "train.rollout": rollout,  # lockstep: the vec envs on the same footing (a DummyVecEnv cannot run async)
     }
     if vec == "ray":
         over["train.ray_envs_per_actor"] = envs_per_actor or 1
@@ -128,16 +129,19 @@ def bench_train(steps: int, tmp: str) -> dict:
     from knotenv.training.trainer import train_model
 
     out: dict = {"steps": steps, "n_envs": 2, "config": "configs/default.yaml, randomize 2, fast"}
-    for vec in ("dummy", "ray"):
+    for vec, rollout in (("dummy", "lockstep"), ("ray", "lockstep"), ("ray", "async")):
+        key = vec if rollout == "lockstep" else f"{vec}_{rollout}"
         load0 = _load()
-        _, seg = train_model(_cfg(vec, steps), Path(tmp) / vec)
-        out[vec] = {
+        _, seg = train_model(_cfg(vec, steps, rollout=rollout), Path(tmp) / key)
+        out[key] = {
             "steps_per_s": seg["steps_per_s"],
             "wall_s": seg["wall_s"],
             "load_before": load0,
             "load_after": _load(),
         }
     out["ray_over_dummy"] = out["ray"]["steps_per_s"] / out["dummy"]["steps_per_s"]
+    # the main job's mode: each actor plays its sub-env's rollout column (train.rollout=async)
+    out["ray_async_over_dummy"] = out["ray_async"]["steps_per_s"] / out["dummy"]["steps_per_s"]
     return out
 
 

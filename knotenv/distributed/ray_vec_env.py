@@ -50,6 +50,9 @@ class EnvGroup:
     def get_attr(self, name: str, indices: list[int]):
         return self.venv.get_attr(name, indices)
 
+    def has_attr(self, name: str) -> bool:
+        return self.venv.has_attr(name)
+
     def set_attr(self, name: str, value: Any, indices: list[int]):
         self.venv.set_attr(name, value, indices)
         return []
@@ -59,6 +62,10 @@ class EnvGroup:
 
     def env_is_wrapped(self, wrapper_class, indices: list[int]):
         return self.venv.env_is_wrapped(wrapper_class, indices)
+
+    def env_method_each(self, name: str, per_env_args: list[tuple], indices: list[int]):
+        """Sub-env ``indices[k]`` calls ``name(*per_env_args[k])``, in turn (one actor's share of a parallel call)."""
+        return [self.venv.env_method(name, *a, indices=[i])[0] for i, a in zip(indices, per_env_args, strict=True)]
 
     def close(self):
         self.venv.close()
@@ -157,6 +164,10 @@ class RayVecEnv(VecEnv):
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
         return self._call("get_attr", indices, attr_name)
 
+    def has_attr(self, attr_name: str) -> bool:
+        """Whether the sub-envs have ``attr_name``, asked where they live (a method does not pickle back)."""
+        return all(self._ray.get([a.has_attr.remote(attr_name) for a in self.actors]))
+
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         self._call("set_attr", indices, attr_name, value)
 
@@ -165,6 +176,20 @@ class RayVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices=None) -> list[bool]:
         return self._call("env_is_wrapped", indices, wrapper_class)
+
+    def env_method_each(self, method_name: str, per_env_args: list[tuple]) -> list[Any]:
+        """Sub-env ``i`` calls ``method_name(*per_env_args[i])``; the actors run their shares at the same time.
+
+        What async rollouts need (:func:`knotenv.training.worker_rollout.call_each`): each sub-env plays its own
+        rollout column in its actor, one call per rollout instead of one per step.
+        """
+        if len(per_env_args) != self.num_envs:
+            raise ValueError(f"env_method_each needs {self.num_envs} argument tuples, got {len(per_env_args)}")
+        refs = [
+            a.env_method_each.remote(method_name, list(per_env_args[lo:hi]), list(range(hi - lo)))
+            for a, (lo, hi) in zip(self.actors, self.slices, strict=True)
+        ]
+        return [x for part in self._ray.get(refs) for x in part]
 
 
 __all__ = ["EnvGroup", "RayVecEnv", "groups"]

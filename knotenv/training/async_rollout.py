@@ -48,8 +48,8 @@ SEED_STRIDE = 1_000_003  # per-sub-env streams: base * stride + index, never two
 def check_async(venv: VecEnv, policy=None) -> None:
     """Refuse a vec env (and policy) that async rollouts cannot drive, with the reason."""
     sub = venv.unwrapped if hasattr(venv, "unwrapped") else venv
-    if not isinstance(sub, SubprocVecEnv):
-        raise ConfigError(f"train.rollout=async needs train.vec_env=subproc, not {type(sub).__name__}")
+    if not (isinstance(sub, SubprocVecEnv) or hasattr(sub, "env_method_each")):
+        raise ConfigError(f"train.rollout=async needs train.vec_env=subproc or ray, not {type(sub).__name__}")
     if not isinstance(venv.observation_space, spaces.Box) or not isinstance(venv.action_space, spaces.Box):
         raise ConfigError("train.rollout=async needs Box observations and actions (train.obs_mode=state)")
     if not sub.has_attr("collect_rollout"):
@@ -74,7 +74,7 @@ class AsyncPPO(PPO):
         return out
 
     def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
-        sub: SubprocVecEnv = env.unwrapped
+        sub = env.unwrapped  # a SubprocVecEnv or a RayVecEnv (check_async)
         vn: VecNormalize | None = unwrap_vec_wrapper(env, VecNormalize)
         n = env.num_envs
         if vn is not None and vn.training and vn.norm_obs and vn.obs_rms.count < n_rollout_steps * n:

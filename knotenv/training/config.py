@@ -72,7 +72,7 @@ class RunSection:
     )
     rollout: str = F(
         "lockstep",
-        doc="PPO with vec_env=subproc only: lockstep = SB3's (every sub-env steps once per vector step, the "
+        doc="PPO with vec_env=subproc or ray only: lockstep = SB3's (every sub-env steps once per vector step, the "
         "slowest sets the pace); async = each sub-env steps at its own pace into its own buffer column "
         "(knotenv/training/async_rollout.py: no core idles while another sub-env runs its pull test)",
         choices=("lockstep", "async"),
@@ -242,9 +242,11 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             raise ConfigError(f"ppo.n_steps * train.n_envs = {rollout} must be >= 2")
         if p.batch_size > rollout:
             raise ConfigError(f"ppo.batch_size={p.batch_size} must be <= ppo.n_steps * train.n_envs = {rollout}")
-    if t.rollout == "async" and (t.algo, t.vec_env, t.obs_mode, p.use_sde) != ("ppo", "subproc", "state", False):
+    if t.rollout == "async" and (
+        (t.algo, t.obs_mode, p.use_sde) != ("ppo", "state", False) or t.vec_env not in ("subproc", "ray")
+    ):
         raise ConfigError(
-            "train.rollout=async needs train.algo=ppo, train.vec_env=subproc, train.obs_mode=state and "
+            "train.rollout=async needs train.algo=ppo, train.vec_env=subproc or ray, train.obs_mode=state and "
             f"ppo.use_sde=false (got {t.algo}, {t.vec_env}, {t.obs_mode}, use_sde={p.use_sde}); "
             "for the others set train.rollout=lockstep (SB3's own)"
         )

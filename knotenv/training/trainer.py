@@ -222,7 +222,7 @@ def final_evaluation(
 
 def _make_envs(cfg: TrainConfig, seed: int):
     t = cfg.train
-    collector = t.rollout == "async" and t.vec_env == "subproc"
+    collector = t.rollout == "async" and t.vec_env in ("subproc", "ray")
     venv = make_vec_env(cfg, t.n_envs, t.fidelity, t.randomize, seed, t.vec_env, collector=collector)
     eval_env = None
     if cfg.eval.freq > 0:

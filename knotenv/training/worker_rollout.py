@@ -61,12 +61,15 @@ class Column:
 
 
 def call_each(venv, method: str, args: list) -> list:
-    """``venv``'s sub-env ``i`` calls ``method(*args[i])``: all at once in a SubprocVecEnv's workers, else in turn."""
+    """``venv``'s sub-env ``i`` calls ``method(*args[i])``: all at once in a SubprocVecEnv's workers or a vec env
+    with ``env_method_each`` (:class:`~knotenv.distributed.ray_vec_env.RayVecEnv`'s actors), else in turn."""
     sub = venv.unwrapped if hasattr(venv, "unwrapped") else venv
     if isinstance(sub, SubprocVecEnv):
         for remote, a in zip(sub.remotes, args, strict=True):
             remote.send(("env_method", (method, tuple(a), {})))
         return [remote.recv() for remote in sub.remotes]
+    if hasattr(sub, "env_method_each"):
+        return sub.env_method_each(method, [tuple(a) for a in args])
     return [sub.env_method(method, *a, indices=[i])[0] for i, a in enumerate(args)]
 
 
