@@ -1,6 +1,6 @@
 """What Ray costs and gives on this machine, measured in one run (figures for docs/scaling.md).
 
-    python -m knotenv.distributed.bench_ray --episodes 8 --repeats 3 --steps 2048 --json docs/results/ray_bench.json
+    python -m knotenv.distributed.bench_ray --episodes 8 --repeats 3 --steps 6144 --json docs/results/ray_bench.json
 
 1. Evaluation: the scripted symmetric knot, ``--episodes`` full episodes at randomize 2 and fast
    fidelity, serially, then on 1 and 2 Ray workers (same seeds; the per-episode results are checked to
