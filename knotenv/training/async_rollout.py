@@ -25,7 +25,8 @@ Three things differ from SB3's lockstep collection, all so that a run stays a fu
   periodic evaluation or checkpoint that falls inside it sees the same weights (and statistics) as
   before; a callback that stops training stops it at the rollout's end.
 
-Needs a ``SubprocVecEnv`` or a ``RayVecEnv`` (its actors play the columns) of Box observations and actions whose sub-envs are wrapped in
+Needs a ``SubprocVecEnv`` or a ``RayVecEnv`` (its actors play the columns) of Box observations and actions
+whose sub-envs are wrapped in
 :class:`~knotenv.training.worker_rollout.RolloutWorker` (the trainer's ``make_vec_env(collector=True)``),
 and SB3's MLP policy (no gSDE); other set-ups are refused by :func:`check_async`.
 """
