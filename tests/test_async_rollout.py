@@ -139,20 +139,24 @@ def test_async_training_is_seeded(tmp_path):
     assert not np.array_equal(pa, pc)
 
 
-def _one_rollout(mode: str) -> dict:
-    """One 120-step rollout per sub-env with no exploration to speak of (std e^-30) and frozen statistics."""
+def one_rollout(mode: str, extra: dict | None = None, n_steps: int = 120, quiet: bool = True) -> dict:
+    """One ``n_steps`` rollout per sub-env with frozen statistics (so async from the first rollout); ``quiet``: no
+    exploration to speak of (std e^-30). ``extra``: more overrides (e.g. another vec env)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     from knotenv.training import trainer
 
-    over = {**ASYNC, "train.rollout": mode, "ppo.n_steps": 120, "ppo.batch_size": 120, "ppo.log_std_init": -10.0}
+    over = {**ASYNC, "train.rollout": mode, "ppo.n_steps": n_steps, "ppo.batch_size": n_steps, **(extra or {})}
+    if quiet:
+        over["ppo.log_std_init"] = -10.0
     cfg = resolve(CONFIGS / "default.yaml", {**over, "train.seed": 5})
     venv, _ = trainer._make_envs(cfg, seed=5)
     venv = trainer.normalize(venv, cfg, 0.995)
     venv.training = False  # the same (initial) statistics in both modes
     model = trainer.build_model(cfg, venv, None)
-    with th.no_grad():  # std e^-30: the noise is below float32 resolution, so both modes act on the mean alone
-        model.policy.log_std.fill_(-30.0)
+    if quiet:
+        with th.no_grad():  # std e^-30: the noise is below float32 resolution, so both modes act on the mean alone
+            model.policy.log_std.fill_(-30.0)
     out = {}
 
     class CB(BaseCallback):
@@ -161,11 +165,11 @@ def _one_rollout(mode: str) -> dict:
 
         def _on_rollout_end(self):
             b = self.model.rollout_buffer
-            for k in ("episode_starts", "observations", "rewards", "values", "returns"):
+            for k in ("episode_starts", "observations", "actions", "rewards", "values", "log_probs", "returns"):
                 out[k] = getattr(b, k).copy()
 
     try:
-        model.learn(240, callback=CB())
+        model.learn(2 * n_steps, callback=CB())
     finally:
         venv.close()
     return out
@@ -176,7 +180,7 @@ def test_async_rollout_collects_what_the_lockstep_one_does():
     the same transitions. With std e^-10 the two modes' different noise draws (each sub-env's own stream)
     set the contact physics drifting (86 % of rows within 0.05, one reward off by 0.18); with e^-30 only
     float rounding differs (numpy actor against torch's batched forward), measured 1e-7."""
-    a, b = _one_rollout("lockstep"), _one_rollout("async")
+    a, b = one_rollout("lockstep"), one_rollout("async")
     np.testing.assert_array_equal(a["episode_starts"], b["episode_starts"])
     assert 1.0 in a["episode_starts"][1:]  # 50-step episodes: the columns cross resets
     # a column shifted by one step or swapped with the other sub-env's would differ by far more

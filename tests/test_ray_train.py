@@ -161,42 +161,13 @@ def test_more_actors_than_cluster_cpus_is_refused(ray_local):
         make_vec_env(cfg, 3, "fast", 0, seed=0, vec_env="ray")
 
 
-def _async_rollout(vec_env: str) -> dict:
-    """One async 60-step rollout per sub-env (frozen statistics, so async from the first rollout)."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from knotenv.training import trainer
-    from tests.test_async_rollout import ASYNC
-
-    over = {**ASYNC, "train.vec_env": vec_env, "ppo.n_steps": 60, "ppo.batch_size": 60, "train.seed": 5}
-    if vec_env == "ray":
-        over["train.ray_envs_per_actor"] = 1
-    cfg = resolve(CONFIGS / "default.yaml", over)
-    venv, _ = trainer._make_envs(cfg, seed=5)
-    venv = trainer.normalize(venv, cfg, 0.995)
-    venv.training = False
-    model = trainer.build_model(cfg, venv, None)
-    out = {}
-
-    class CB(BaseCallback):
-        def _on_step(self):
-            return True
-
-        def _on_rollout_end(self):
-            b = self.model.rollout_buffer
-            for k in ("observations", "actions", "rewards", "episode_starts", "values", "log_probs"):
-                out[k] = getattr(b, k).copy()
-
-    try:
-        model.learn(120, callback=CB())
-    finally:
-        venv.close()
-    return out
-
-
 def test_async_rollouts_in_ray_actors_match_subproc_workers(ray_local):
     """vec_env=ray with rollout=async: each actor plays its sub-env's column, exactly as a SubprocVecEnv worker."""
-    ray_cols, sub_cols = _async_rollout("ray"), _async_rollout("subproc")
+    from tests.test_async_rollout import one_rollout
+
+    ray = {"train.vec_env": "ray", "train.ray_envs_per_actor": 1}
+    ray_cols = one_rollout("async", ray, n_steps=60, quiet=False)
+    sub_cols = one_rollout("async", n_steps=60, quiet=False)
     assert np.abs(ray_cols["actions"]).max() > 0  # exploring: the columns carry each sub-env's own noise stream
     for k, v in sub_cols.items():
         np.testing.assert_array_equal(ray_cols[k], v, err_msg=k)
