@@ -58,7 +58,6 @@ class ActionMap:
         self.sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in actuators])
         self.max_step = speeds(actuators, cfg) * dt  # SI target change per env step
         self.target = self.home.copy()
-        self._half_span = 0.5 * (self.hi - self.lo)  # from_action's scale, kept: (x * 0.5) * y == x * (0.5 * y)
 
     def reset(self) -> None:
         self.target = self.home.copy()
@@ -69,7 +68,7 @@ class ActionMap:
         if self.mode == "delta":
             new = clip(self.target + self.sign * a * self.max_step, self.lo, self.hi)
         else:
-            new = self.lo + (self.sign * a + 1.0) * self._half_span  # from_action, without its per-call lookup
+            new = from_action(self.actuators, a)
             if self.slew:
                 new = self.target + clip(new - self.target, -self.max_step, self.max_step)
         self.target = new

@@ -58,8 +58,8 @@ def observe_knot(yarn: np.ndarray, left: np.ndarray, right: np.ndarray, fell_z: 
 def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[float, float]:
     """The wraps alone (turns about each target warp), the same numbers as :func:`observe_knot`'s.
 
-    The env's every-step path (``task.knot_check_every``): the arithmetic of
-    :func:`~knotenv.knots.topology.winding_pair` in one pass over preallocated rows, on the warps sampled
+    The env's every-step path (``task.knot_check_every``): :func:`~knotenv.knots.topology.turns_pair` (the
+    arithmetic of :func:`~knotenv.knots.topology.winding_pair`) over preallocated rows, on the warps sampled
     straight from their columns, for warps that come bottom to top (a simulated warp does; others go through
     :func:`~knotenv.knots.topology.warp_line` and :func:`~knotenv.knots.topology.sample_warps`). Bit-identical
     to ``winding_pair`` (tested); it saves the intermediate arrays, a third of this per-step cost.
@@ -75,12 +75,7 @@ def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[f
     dx[1], dy[1] = np.interp(z, rz, right[:, 0]), np.interp(z, rz, right[:, 1])
     np.subtract(yarn[:, 0], dx, out=dx)
     np.subtract(yarn[:, 1], dy, out=dy)
-    da = np.diff(np.arctan2(dy, dx, out=dx), axis=1)
-    da += np.pi
-    np.remainder(da, 2.0 * np.pi, out=da)
-    da -= np.pi
-    left_turns, right_turns = da.sum(axis=1) / (2.0 * np.pi)
-    return float(left_turns), float(right_turns)
+    return topology.turns_pair(dx, dy)
 
 
 def knot_gap(

@@ -187,8 +187,15 @@ def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
     c = _points(curve)
     if len(c) < 2:
         return 0.0, 0.0
-    ang = np.arctan2(c[:, 1] - np.stack((at.ly, at.ry)), c[:, 0] - np.stack((at.lx, at.rx)))
-    da = (np.diff(ang, axis=1) + np.pi) % (2.0 * np.pi) - np.pi
+    return turns_pair(c[:, 0] - np.stack((at.lx, at.rx)), c[:, 1] - np.stack((at.ly, at.ry)))
+
+
+def turns_pair(dx: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
+    """Signed turns of (2, N) offsets ``dx``, ``dy`` of a curve from two warps (overwritten: no temporaries)."""
+    da = np.diff(np.arctan2(dy, dx, out=dx), axis=1)
+    da += np.pi
+    np.remainder(da, 2.0 * np.pi, out=da)
+    da -= np.pi
     left, right = da.sum(axis=1) / (2.0 * np.pi)
     return float(left), float(right)
 
