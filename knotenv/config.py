@@ -260,6 +260,12 @@ class SimConfig:
         "1-5 of 200 episodes per level with 30 / 20, none with 100 / 50 (docs/speed-levers.md)",
     )
     ls_iterations: int = F(50, 1, 1000, "line-search iterations (a cap; 20 before session 14, see sim.iterations)")
+    jacobian: str = F(
+        "auto",
+        choices=("auto", "dense", "sparse"),
+        doc="speed lever: constraint Jacobian layout (MuJoCo's opt.jacobian; auto = sparse from 60 DoF, so sparse "
+        "here). The same equations in another memory layout: only the rounding differs (docs/speed-levers.md)",
+    )
     tolerance: float = F(
         1e-8,
         1e-12,

@@ -24,6 +24,18 @@ def test_island_off_sets_the_disable_flag(fidelity):
     assert off.model.nv == on.model.nv
 
 
+@pytest.mark.parametrize("layout", ["dense", "sparse"])
+def test_jacobian_layout_reaches_the_model_and_keeps_the_step(layout):
+    """``sim.jacobian`` sets MuJoCo's layout; the same equations in either layout give the same step to rounding."""
+    auto, other = _sim("fast", sim__jacobian="auto"), _sim("fast", sim__jacobian=layout)
+    assert other.model.opt.jacobian == getattr(mujoco.mjtJacobian, f"mjJAC_{layout.upper()}")
+    assert auto.model.opt.jacobian == mujoco.mjtJacobian.mjJAC_AUTO
+    for s in (auto, other):
+        s.reset()
+        s.step(20)
+    np.testing.assert_allclose(other.data.qpos, auto.data.qpos, atol=1e-9)
+
+
 def test_tolerance_reaches_the_solver():
     assert _sim(sim__tolerance=1e-5).model.opt.tolerance == pytest.approx(1e-5)
 

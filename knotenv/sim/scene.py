@@ -50,6 +50,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     o.cone = getattr(mujoco.mjtCone, f"mjCONE_{sc.cone.upper()}")
     o.iterations = sc.iterations
     o.ls_iterations = sc.ls_iterations
+    o.jacobian = getattr(mujoco.mjtJacobian, f"mjJAC_{sc.jacobian.upper()}")
     o.tolerance = sc.tolerance
     o.noslip_iterations = sc.noslip_iterations
     o.impratio = sc.impratio
