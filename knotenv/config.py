@@ -386,6 +386,9 @@ FAST_OVERRIDES: dict[str, Any] = {
     # (the graded yarn, yarn.segments / yarn.tail_segments, is the default at both fidelities: on fast's hinge pairs
     # 1.34x less CPU per sim-s than 26 uniform segments and L1 100/100; uniform 20: 95/100, 18: 60/100)
     "sim.tolerance": 1e-5,
+    # the dense constraint Jacobian (MuJoCo picks sparse from 60 DoF): the same equations, 1.21x less CPU per sim-s
+    # (interleaved, seeds 10000-10001), L1 198/200 (sparse: 197/200); at standard only 1.04x (docs/speed-levers.md)
+    "sim.jacobian": "dense",
     "warp.target_segments": 3,
     "warp.neighbour_segments": 1,
     # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the
