@@ -54,3 +54,18 @@ def test_knot_wraps_match_the_full_observation_bit_for_bit():
             assert knot_wraps(y, w[tl], w[tr]) == topology.winding_pair(y, topology.sample_warps(y, left, right))
     flipped = knot_wraps(y, w[tl][::-1], w[tr][::-1])  # warps top to bottom: the sorting path, same turns
     assert np.allclose(flipped, knot_wraps(y, w[tl], w[tr]), atol=1e-12)
+
+
+def test_warp_tensions_read_from_the_leading_rows_match_the_equality_search():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", randomize=1)
+    obs, _ = env.reset(seed=3)
+    sim = env.unwrapped.sim
+    assert sim._pin_rows == 3 * sim.n_warps  # the shortcut is on for the scene's warps
+    policy = SymmetricKnotPolicy(env)
+    contacts = 0
+    for _ in range(120):  # into the wrap: contacts, grasps and handlers add rows after the pins
+        obs, *_ = env.step(policy.predict(obs)[0])
+        sim._eq_forces = None
+        np.testing.assert_array_equal(sim.warp_tensions(), sim.equality_forces()[sim.pin_eqs])
+        contacts = max(contacts, sim.data.ncon)
+    assert contacts > 5 and sim.warp_tensions().min() > 0.5 * sim.cfg.warp.tension

@@ -86,6 +86,7 @@ class Simulator:
         self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
         self.static_warps = np.array([warps.is_static(cfg.warp, k) for k in range(self.n_warps)])
         self._static_warp_ids = np.flatnonzero(self.static_warps).tolist()
+        self._pin_rows = self._pin_rows_lead(m)
         self.grasps = {}
         for eqname, _, _ in GRASPS:
             site, jaw, end = _GRASP_SITES[eqname]
@@ -342,11 +343,27 @@ class Simulator:
         A static neighbour warp (``warp.neighbour_model='static'``) is rigid and has no pin: it reads as
         its configured tension (the pose's per-warp tension, else ``warp.tension``).
         """
+        if self._pin_rows is not None:  # the pins' rows lead efc: 3 per pin, in pin order (see _pin_rows_lead)
+            f = self.data.efc_force[: self._pin_rows].reshape(-1, 3)
+            return np.sqrt((f * f).sum(axis=1))
         out = self.equality_forces()[self.pin_eqs]
         for k in self._static_warp_ids:
             pt = self.pose.warp_tension
             out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
         return out
+
+    def _pin_rows_lead(self, m) -> int | None:
+        """3 × warps if the warps' top pins are equalities 0, 1, ... (connects, never switched off), else None.
+
+        MuJoCo lays out the constraint rows equalities first, in equality order, 3 per connect, so the pins'
+        forces are then the first rows of ``efc_force``: :meth:`warp_tensions` reads them without the search
+        :meth:`equality_forces` does (every env step; tested against it).
+        """
+        p = len(self.pin_eqs)
+        connect = int(mujoco.mjtEq.mjEQ_CONNECT)
+        if self._static_warp_ids or not np.array_equal(self.pin_eqs, np.arange(p)):
+            return None
+        return 3 * p if all(int(m.eq_type[e]) == connect for e in range(p)) else None
 
     def equality_forces(self) -> np.ndarray:
         """(neq,) magnitude of each equality constraint's force in the last step, N (0 when inactive).
