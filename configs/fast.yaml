@@ -16,5 +16,6 @@ env:
     frame_skip: 12
     tolerance: 1.0e-5
     noslip_phase: pull
+    jacobian: dense
   weaver:
     coupling_solref: 1.6666666666666668e-3  # 2 x the step

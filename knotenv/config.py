@@ -263,8 +263,10 @@ class SimConfig:
     jacobian: str = F(
         "auto",
         choices=("auto", "dense", "sparse"),
-        doc="speed lever: constraint Jacobian layout (MuJoCo's opt.jacobian; auto = sparse from 60 DoF, so sparse "
-        "here). The same equations in another memory layout: only the rounding differs (docs/speed-levers.md)",
+        doc="speed lever (standard: auto; fast: dense): constraint Jacobian layout (MuJoCo's opt.jacobian; auto = "
+        "sparse from 60 DoF, so sparse here). The same equations in another memory layout, only the rounding "
+        "differs: dense is 1.21x less CPU per sim-s at fast (its main island holds 72-78 of 84 DoF), 1.04x at "
+        "standard (docs/speed-levers.md)",
     )
     tolerance: float = F(
         1e-8,
