@@ -12,10 +12,10 @@ env:
     target_segments: 3
     neighbour_segments: 1
   sim:
-    timestep: 8.333333333333334e-4  # 1/1200 s
-    frame_skip: 12
+    timestep: 9.090909090909091e-4  # 1/1100 s
+    frame_skip: 11
     tolerance: 1.0e-5
     noslip_phase: pull
     jacobian: dense
   weaver:
-    coupling_solref: 1.6666666666666668e-3  # 2 x the step
+    coupling_solref: 1.8181818181818182e-3  # 2 x the step

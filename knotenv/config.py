@@ -400,9 +400,11 @@ FAST_OVERRIDES: dict[str, Any] = {
     # 96 / 98 / 99 / 85 of 100 (24 ball-joint segments); 0.625 ms was 1.43x less CPU per sim-s than 0.4 ms. On the
     # 26 hinge-pair segments, 0.625 / 0.833 / 0.909 / 1 ms: 98 / 98 / 98 / 97 of 100, and 0.833 ms is 1.20x less CPU
     # per sim-s than 0.625 ms (0.909: 1.25x, 1 ms: 1.24x), soaking 0/200 unstable at levels 0-2 (docs/speed-levers.md)
-    "sim.timestep": 1 / 1200,
-    "sim.frame_skip": 12,  # the same 10 ms control period as standard
-    "weaver.coupling_solref": 1 / 600,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
+    # (session 17, on the graded yarn and the dense Jacobian: 0.909 ms 1.09x less CPU per sim-s than 0.833 ms, L1
+    # 198/200 as at 0.833 ms, L2 93/100 (94), L0 20/20, soak 0/600; 1 ms 1.19x but 96/100 with one unstable)
+    "sim.timestep": 1 / 1100,
+    "sim.frame_skip": 11,  # the same 10 ms control period as standard
+    "weaver.coupling_solref": 1 / 550,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
     # (the solver caps sim.iterations / sim.ls_iterations = 100 / 50, now both fidelities' defaults, came from
     # here: at 0.4 ms with 30 / 20, uniform random delta actions left 1, 3 and 5 of 200 episodes unstable at levels
     # 0-2; with 100 / 50 none)
