@@ -2,9 +2,9 @@
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
 # during training by a nice-19 process). Measured on session 17's VM with idle cores, MuJoCo 4.1.0, fast's dense
-# Jacobian (docs/training.md): 3 min 25 s, of which training 2 min 28 s at 552.8 env steps/s (each sub-env plays its
-# rollout columns and evaluation episodes in its worker) and the final evaluation 43 s; session 16 (sparse): 4 min
-# 19 s at 425.6 and 3 min 41 s at 494.4. Expect more on busy shared cores.
+# Jacobian and 0.909 ms step (docs/training.md): 3 min 22 s, of which training 2 min 27 s at 557.5 env steps/s (each
+# sub-env plays its rollout columns and evaluation episodes in its worker) and the final evaluation 45 s; session 16
+# (sparse, 0.833 ms): 4 min 19 s at 425.6 and 3 min 41 s at 494.4. Expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
