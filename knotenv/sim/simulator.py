@@ -343,8 +343,9 @@ class Simulator:
         A static neighbour warp (``warp.neighbour_model='static'``) is rigid and has no pin: it reads as
         its configured tension (the pose's per-warp tension, else ``warp.tension``).
         """
-        if self._pin_rows is not None:  # the pins' rows lead efc: 3 per pin, in pin order (see _pin_rows_lead)
-            f = self.data.efc_force[: self._pin_rows].reshape(-1, 3)
+        rows = self._pin_rows
+        if rows is not None and self.data.nefc >= rows:  # the pins' rows lead efc, 3 per pin (see _pin_rows_lead)
+            f = self.data.efc_force[:rows].reshape(-1, 3)
             return np.sqrt((f * f).sum(axis=1))
         out = self.equality_forces()[self.pin_eqs]
         for k in self._static_warp_ids:
