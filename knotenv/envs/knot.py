@@ -255,13 +255,13 @@ class KnotEnv(gym.Env):
         else:
             self._capture()
             grasps = self._snap["grasps"]
-            self._refresh_knot(full=not self._held(grasps))
+            self._refresh_knot(full=not self._snap["held"])
             if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
                 self._first_grasp = self.sim.time
             self._failure = self._check_failure()
             if self._failure:
                 terminated = True
-            elif self._ready_for_pull(grasps):
+            elif self._ready_for_pull():
                 res = self._clear_and_pull()
                 self._pull = res
                 self._capture()
@@ -297,7 +297,7 @@ class KnotEnv(gym.Env):
             phi_prev=self._phi,
             success=success,
             failure=bool(terminated and self._failure and self._failure != "time limit"),
-            tensions=self._snap["tensions"] if not unstable else np.zeros(0),
+            max_tension=self._snap["max_tension"] if not unstable else None,
             nominal_tension=self.cfg.warp.tension,
             action=a,
         )
@@ -331,11 +331,16 @@ class KnotEnv(gym.Env):
     def _capture(self):
         """Read the simulator once per env step; every later use in the step shares this snapshot."""
         s = self.sim
+        yarn, warps = s.read_points()
+        flags = s.eq_flags()
+        tensions = s.warp_tensions().tolist()  # W Python floats: the checks below take their max, info two
         self._snap = {
-            "yarn": s.yarn_points(),
-            "warps": s.warp_points(),
-            "tensions": s.warp_tensions(),
-            "grasps": s.grasp_active(),
+            "yarn": yarn,
+            "warps": warps,
+            "tensions": tensions,
+            "max_tension": max(tensions),
+            "grasps": s.grasp_active(flags),
+            "held": s.held(flags),  # any grasp or handler on
         }
 
     def _observe_knot(self) -> KnotState:
@@ -384,11 +389,11 @@ class KnotEnv(gym.Env):
     def _check_failure(self) -> str | None:
         snap = self._snap
         d = snap["yarn"] - self.knot_site
-        if np.einsum("ij,ij->i", d, d).max() > DROP_DISTANCE**2:
+        if np.maximum.reduce(np.einsum("ij,ij->i", d, d)) > DROP_DISTANCE**2:  # (np.max without its wrapper)
             return "yarn dropped"
-        if snap["tensions"].max() > self.cfg.warp.break_tension:
+        if snap["max_tension"] > self.cfg.warp.break_tension:
             return "warp tension over break limit"
-        if self._first_grasp is not None and not self._held(snap["grasps"]) and self._knot.knot_class == "none":
+        if self._first_grasp is not None and not snap["held"] and self._knot.knot_class == "none":
             if self._loose_since is None:
                 self._loose_since = self.sim.time
             elif self.sim.time - self._loose_since >= LOOSE_TIME:
@@ -397,14 +402,9 @@ class KnotEnv(gym.Env):
             self._loose_since = None
         return None
 
-    def _held(self, grasps: dict) -> bool:
-        """Any grasp or pile-handler constraint still on."""
-        d = self.sim.data
-        return any(grasps.values()) or any(d.eq_active[e] for e in self.sim.handlers.values())
-
-    def _ready_for_pull(self, grasps: dict) -> bool:
+    def _ready_for_pull(self) -> bool:
         """Released (no grasp, no handler), knotted and seated for SETTLE_TIME."""
-        if self._held(grasps) or self._first_grasp is None:
+        if self._snap["held"] or self._first_grasp is None:
             self._released_since = None
             return False
         if self._knot.knot_class == "none" or self._knot.height >= self.cfg.task.seated_height:
@@ -432,7 +432,7 @@ class KnotEnv(gym.Env):
         reason = None
         if not ok:
             reason = "unstable"
-        elif self._held(self._snap["grasps"]):
+        elif self._snap["held"]:
             reason = "a grasp or handler is still on"
         elif weaver_clearance(sim) < CLEARANCE:
             reason = f"weaver not clear of the yarn ({weaver_clearance(sim) * 1e3:.2f} mm < {CLEARANCE * 1e3:.1f} mm)"
@@ -458,10 +458,15 @@ class KnotEnv(gym.Env):
     def _obs(self) -> np.ndarray:
         s, t = self.sim, self.cfg.task
         site = self.knot_site
-        lo, hi = s.ctrl_lo, s.ctrl_hi
-        span = hi - lo
-        q = 2.0 * (s.joint_positions() - lo) / span - 1.0
-        qd = s.joint_velocities() / span / 10.0
+        lo, span = s.ctrl_lo, s.ctrl_span
+        q = s.joint_positions()  # (copies: scaled in place, the same operations as 2 (q - lo) / span - 1)
+        q -= lo
+        q *= 2.0
+        q /= span
+        q -= 1.0
+        qd = s.joint_velocities()
+        qd /= span
+        qd /= 10.0
         yarn = self._snap["yarn"]
         idx = _keypoints(len(yarn), t.yarn_keypoints)
         w = self._snap["warps"]
@@ -469,10 +474,12 @@ class KnotEnv(gym.Env):
         widx = _keypoints(w.shape[1], t.warp_keypoints)
         g = self._snap["grasps"]
         points = np.concatenate((yarn[idx], w[tl, widx], w[tr, widx]))  # yarn, left, right keypoints: one pass
+        points -= site
+        points *= 1e3
         parts = [
             q,
             qd,
-            ((points - site) * 1e3).ravel(),
+            points.ravel(),
             np.array([*(g[name] for name in _GRASP_NAMES), *self._knot.wraps, s.time / t.time_limit], dtype=float),
         ]  # grip states, wraps and time in one array
         if t.learning_obs:
@@ -481,8 +488,8 @@ class KnotEnv(gym.Env):
                 (learn_obs.ends_to_grippers(s) * 1e3).ravel(),
                 (learn_obs.ends_to_gap(s, w, site[2]) * 1e3).ravel(),
             ]
-        obs = np.concatenate(parts).astype(np.float32)
-        if not np.isfinite(obs).all():  # (the rare case: one check instead of nan_to_num's every step)
+        obs = np.concatenate(parts, dtype=np.float32)  # (the cast astype would make, in the same pass)
+        if not np.isfinite(np.add.reduce(obs)):  # (the rare case, one test for all: a NaN or inf makes the sum one)
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         return obs
 
@@ -533,7 +540,7 @@ class KnotEnv(gym.Env):
             "pull_time": None if self._pull is None else float(self._pull.duration),
             "pull_reason": None if self._pull is None else self._pull.reason,
             "warp_pitch": float(self.cfg.warp.pitch),
-            "warp_tension": self._snap["tensions"][list(self.sim.target_warps)].tolist() if not unstable else [],
+            "warp_tension": [self._snap["tensions"][k] for k in self.sim.target_warps] if not unstable else [],
         }
 
     def render(self):

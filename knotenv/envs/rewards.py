@@ -34,12 +34,14 @@ def reward_terms(
     phi_prev: float,
     success: bool,
     failure: bool,
-    tensions: np.ndarray,
+    max_tension: float | None,
     nominal_tension: float,
     action: np.ndarray,
 ) -> dict[str, float]:
-    # (ndarray methods and add.reduce: the same numbers as np.max / np.mean without their wrappers, every step)
-    over = float(np.maximum(tensions - nominal_tension, 0.0).max() / nominal_tension) if len(tensions) else 0.0
+    """The weighted terms; ``max_tension``: the highest warp tension now, N (None: no tensions, no penalty)."""
+    # (the largest excess is the largest tension's: subtracting is monotone, so the same bits as over every warp;
+    # add.reduce: np.mean's numbers without its wrapper, every step)
+    over = 0.0 if max_tension is None else max(max_tension - nominal_tension, 0.0) / nominal_tension
     return {
         "progress": cfg.w_progress * (phi - phi_prev),
         "success": cfg.w_success * float(success),

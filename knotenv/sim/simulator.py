@@ -60,6 +60,7 @@ class Simulator:
         self.actuators = describe(m, weaver.ACTUATORS, "weaver/")
         self.ctrl_lo = np.array([a.low for a in self.actuators])
         self.ctrl_hi = np.array([a.high for a in self.actuators])
+        self.ctrl_span = self.ctrl_hi - self.ctrl_lo
         self.act_joint_qpos = m.jnt_qposadr[m.actuator_trnid[self.act_ids, 0]]
         self.act_joint_dof = m.jnt_dofadr[m.actuator_trnid[self.act_ids, 0]]
         n = cfg.yarn.segments
@@ -102,6 +103,9 @@ class Simulator:
         self._grasp_jaw = np.array([g[2] for g in self._grasp_list])
         self.handlers = {k: name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"handler_{k}") for k in ("0", "1", "mid")}
         self._handler_eqs = list(self.handlers.values())
+        # every grasp's and handler's active flag in one read (update_grasps, held): grasps in GRASPS order, then
+        # the handlers 0, 1, mid
+        self._flag_eqs = np.array([*self._grasp_eq, *self._handler_eqs])
         self.neighbour_geoms = neighbour_knot.geom_ids(m)
         self._neighbour_collide = np.zeros(len(self.neighbour_geoms), bool)
         self.jaw_open = cfg.weaver.jaw_travel
@@ -151,6 +155,9 @@ class Simulator:
                 w[k * m : (k + 1) * m, c] = np.interp(t, s, np.eye(n + 1)[j])
             o += n
         self._wmat = w
+        # yarn and warps in one gather (read_points): each capsule's axis scaled to its signed half length
+        self._point_geoms = np.concatenate((self.yarn_geoms, g))
+        self._point_half = np.concatenate((self.yarn_signs * self.half_seg, self._wsign_half))
 
     # ------------------------------------------------------------------ time and state
     @property
@@ -261,36 +268,42 @@ class Simulator:
         bad = self._bad_state
         if bad[0].number or bad[1].number or bad[2].number:
             return False
-        return bool(np.abs(self._views.qacc).max() < self.max_qacc)  # False for NaN
+        return bool(np.maximum.reduce(np.abs(self._views.qacc)) < self.max_qacc)  # False for NaN (np.max's numbers)
 
     # ------------------------------------------------------------------ grasps
     def update_grasps(self):
-        """Close a grasp when its jaw closes near the yarn end; open it when the jaw opens."""
+        """Close a grasp when its jaw closes near the yarn end; open it when the jaw opens.
+
+        Every jaw and every grasp and handler flag is read once (Python numbers: cheap compares), and ``on``
+        follows this call's own changes.
+        """
         m, d = self.model, self.data
         cap = self.cfg.weaver.grip_capture
         qpos, ga = self._views.qpos, self._views.eq_active
-        jaws, on = qpos[self._grasp_jaw].tolist(), ga[self._grasp_eq].tolist()  # Python numbers: cheap compares
-        for (eq_id, site, _, end), jaw, active in zip(self._grasp_list, jaws, on, strict=True):
-            if active:
+        jaws, on = qpos[self._grasp_jaw].tolist(), ga[self._flag_eqs].tolist()
+        for i, ((eq_id, site, _, end), jaw) in enumerate(zip(self._grasp_list, jaws, strict=True)):
+            if on[i]:
                 if jaw > 0.5 * self.jaw_open:
-                    ga[eq_id] = 0
+                    ga[eq_id] = on[i] = 0
                 continue
             if jaw < 0.3 * self.jaw_open and self._in_jaw(eq_id, d.site_xpos[site] - d.site_xpos[end], cap):
                 gb = m.site_bodyid[site]
                 m.eq_data[eq_id, 0:3] = m.site_pos[end]
                 p = d.site_xpos[end]
                 m.eq_data[eq_id, 3:6] = d.xmat[gb].reshape(3, 3).T @ (p - d.xpos[gb])
-                ga[eq_id] = 1
-        # Hand-over: the pile handler lets go of an end once a knotting gripper holds it.
-        self._release_overloaded_handlers()
-        gl, gr = self.grasps["grasp_l"][0], self.grasps["grasp_r"][0]
-        if ga[gl]:
-            ga[self.handlers["0"]] = 0
-        if ga[gr]:
-            ga[self.handlers["1"]] = 0
-        # It keeps the middle (the future collar) in place until the pile-end gripper holds both tails.
-        if ga[self.grasps["pile_0"][0]] and ga[self.grasps["pile_1"][0]]:
-            ga[self.handlers["mid"]] = 0
+                ga[eq_id] = on[i] = 1
+        grasp_l, grasp_r, pile_0, pile_1, *handlers = on
+        if any(handlers):
+            self._release_overloaded_handlers()
+            h0, h1, hmid = self._handler_eqs
+            # Hand-over: the pile handler lets go of an end once a knotting gripper holds it.
+            if grasp_l:
+                ga[h0] = 0
+            if grasp_r:
+                ga[h1] = 0
+            # It keeps the middle (the future collar) in place until the pile-end gripper holds both tails.
+            if pile_0 and pile_1:
+                ga[hmid] = 0
 
     def _release_overloaded_handlers(self):
         """A handler clamp pulled harder than ``weaver.handler_hold`` lets its yarn point go (a finite clamp).
@@ -298,13 +311,17 @@ class Simulator:
         Read from the constraint forces of the last physics step, once per env step.
         """
         hold = self.cfg.weaver.handler_hold
-        ga = self._views.eq_active
-        if hold <= 0.0 or not any(ga[e] for e in self._handler_eqs) or self.data.nefc == 0:
+        if hold <= 0.0 or self.data.nefc == 0:
             return
+        ga = self._views.eq_active
         force = self.equality_forces()
         for eq in self._handler_eqs:
             if ga[eq] and force[eq] > hold:
                 ga[eq] = 0
+
+    def eq_flags(self) -> list[int]:
+        """Active flags, one read: the grasps in ``GRASPS`` order, then the pile handlers 0, 1 and mid."""
+        return self._views.eq_active[self._flag_eqs].tolist()
 
     def _in_jaw(self, eq_id: int, delta: np.ndarray, cap: float) -> bool:
         """Finger grippers catch within a sphere; the wide pile-end jaws within a box (±half width in x)."""
@@ -315,27 +332,41 @@ class Simulator:
             )
         return float(np.linalg.norm(delta)) < cap
 
-    def grasp_active(self) -> dict[str, bool]:
-        active = self._views.eq_active
-        return {k: bool(active[v[0]]) for k, v in self.grasps.items()}
+    def grasp_active(self, flags: list[int] | None = None) -> dict[str, bool]:
+        """Each grasp on or off; from ``flags`` (an :meth:`eq_flags`) if given."""
+        flags = self.eq_flags() if flags is None else flags
+        return dict(zip(self.grasps, map(bool, flags[: len(self.grasps)]), strict=True))
+
+    def held(self, flags: list[int] | None = None) -> bool:
+        """Any grasp or pile-handler constraint on; from ``flags`` (an :meth:`eq_flags`) if given."""
+        return any(self.eq_flags() if flags is None else flags)
 
     # ------------------------------------------------------------------ accessors
     def yarn_points(self) -> np.ndarray:
         """(N+1, 3) yarn centre-line in world metres, from end 0 to end 1."""
-        v = self._views
-        c = v.geom_xpos[self.yarn_geoms]
-        ax = v.geom_xmat[self.yarn_geoms, 2::3] * self.yarn_signs  # capsule axis, in yarn order
-        pts = np.empty((len(c) + 1, 3))
-        pts[:-1] = c - ax * self.half_seg
-        pts[-1] = c[-1] + ax[-1] * self.half_seg[-1]
-        return pts
+        return self.read_points()[0]
 
     def warp_points(self) -> np.ndarray:
         """(W, M, 3) warp centre-lines, bottom to top, each resampled to M points."""
-        v = self._views
-        c = v.geom_xpos[self._wg]
-        ax = v.geom_xmat[self._wg, 2::3] * self._wsign_half
-        return (self._wmat @ np.concatenate((c - ax, c + ax))).reshape(self.n_warps, self.warp_points_m, 3)
+        return self.read_points()[1]
+
+    def read_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`yarn_points` and :meth:`warp_points` from one gather of the capsules' frames (every env step).
+
+        A capsule's end points are its centre ± its axis times its signed half length; the warps' ends are then
+        resampled by one product (:meth:`_warp_sampler`). (Multiplying by the sign ±1 first or last gives the
+        same bits.)
+        """
+        v, n = self._views, len(self.yarn_geoms)
+        c = v.geom_xpos[self._point_geoms]
+        ax = v.geom_xmat[self._point_geoms, 2::3]  # (a fancy index: a copy, scaled in place)
+        ax *= self._point_half
+        yarn = np.empty((n + 1, 3))
+        np.subtract(c[:n], ax[:n], out=yarn[:-1])
+        np.add(c[n - 1], ax[n - 1], out=yarn[-1])
+        cw, aw = c[n:], ax[n:]
+        warps = (self._wmat @ np.concatenate((cw - aw, cw + aw))).reshape(self.n_warps, self.warp_points_m, 3)
+        return yarn, warps
 
     def warp_tensions(self) -> np.ndarray:
         """(W,) tension of each warp, N: magnitude of the force at its top pin.
