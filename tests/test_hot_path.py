@@ -25,6 +25,21 @@ def test_clip_is_np_clip():
     assert np.isnan(clip(np.array([np.nan]), -1.0, 1.0)[0])
 
 
+def test_interp_is_np_interp():
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        xp = np.sort(rng.normal(0, 1, rng.integers(2, 8)))
+        fp = rng.normal(0, 1, xp.size)
+        x = np.concatenate([rng.normal(0, 2, 30), xp, [np.nan]])  # beyond both ends, on the knots, NaN
+        assert np.array_equal(topology.interp(x, xp, fp), np.interp(x, xp, fp), equal_nan=True)
+    strided = rng.normal(0, 1, (5, 3))  # a column of points, as the warps are read
+    assert np.array_equal(
+        topology.interp(x, np.sort(strided[:, 2]), strided[:, 0]),
+        np.interp(x, np.sort(strided[:, 2]), strided[:, 0]),
+        equal_nan=True,
+    )
+
+
 def test_ascending_is_the_numpy_check():
     rng = np.random.default_rng(1)
     for _ in range(500):

@@ -167,3 +167,29 @@ def test_a_posed_persian_knot_holds_both_pulls():
     res = _pull(_settled_persian())
     assert res.class_before == "asymmetric"
     assert res.holds, res.reason
+
+
+def test_the_pull_stepped_in_blocks_is_the_pull_frame_by_frame():
+    """Without ``on_step``, the fully ramped pull runs in blocks of frames (issue #12's env overhead): the same
+    physics to the bit, with fewer ``Simulator.step`` calls; an ``on_step`` hook gets every frame."""
+    runs = []
+    for hook in (None, lambda sim: None):
+        s = _settled_knot(collar_rise=1.1e-3)
+        calls = []
+        step = s.step
+        s.step = lambda n=None, step=step: calls.append(n) or step(n)
+        t = s.cfg.task
+        res = pull_test(s, t.pull_force, t.pull_duration, t.seat_tolerance, 2.5e-3, ramp=t.pull_ramp, on_step=hook)
+        runs.append((res, s.data.qpos.copy(), s.time, calls))
+    (blocks, q_blocks, t_blocks, c_blocks), (frames, q_frames, t_frames, c_frames) = runs
+    assert blocks.holds and frames.holds
+    assert np.array_equal(q_blocks, q_frames) and t_blocks == t_frames
+    assert blocks.creep == frames.creep and blocks.displacement == frames.displacement
+    assert max(c_frames) <= s.frame_skip < max(c_blocks) and len(c_blocks) < len(c_frames) / 3
+
+
+def test_the_pull_steps_frame_by_frame_while_a_grasp_could_close():
+    s = _settled_knot(collar_rise=1.1e-3)
+    assert s.grasps_idle()
+    s.data.qpos[s._grasp_jaw[0]] = 0.0  # a finger jaw shut: update_grasps must look every frame
+    assert not s.grasps_idle()

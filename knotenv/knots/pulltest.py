@@ -21,7 +21,8 @@ their last targets throughout, and the noslip passes run (``sim.noslip_phase``
 may have left them off while the weaver held the yarn).
 ``on_step`` (optional) is called with the simulator after every ``frame_skip``
 physics steps of the pull (while it is stable), e.g. to record the pull; it must
-only read the simulation.
+only read the simulation. Without it, the fully ramped pull is stepped in blocks
+of up to :data:`COAST_FRAMES` frames (the same physics).
 """
 
 from __future__ import annotations
@@ -36,6 +37,11 @@ from knotenv.knots.state import KnotState, observe_knot
 from knotenv.sim.simulator import Simulator
 
 CLEARANCE = 1e-3  # m: no weaver geom may be closer than this to the yarn during the pull
+# Once a pull's force is fully ramped and nothing reads the pull frame by frame (no ``on_step``), frames whose
+# grasp logic can change nothing (:meth:`Simulator.grasps_idle`) are stepped in blocks of up to this many: the
+# same physics to the bit, with the stability check (``Simulator.step``) after each block instead of each frame.
+# It saves the per-frame Python (issue #12's env overhead); a block ends where the creep window starts.
+COAST_FRAMES = 10
 DIRECTIONS = (("-y", (0.0, -1.0, 0.0)), ("+z", (0.0, 0.0, 1.0)))
 
 
@@ -113,6 +119,12 @@ def pull_test(
                 xf[b, :3] = f
             if c_win is None and done + k > total - n_win:
                 c_win = (sim.time, state().center)
+            if s == 1.0 and on_step is None and sim.grasps_idle():
+                while k < COAST_FRAMES * sim.frame_skip:  # the frames after it, while each would do the same
+                    nxt = min(sim.frame_skip, total - done - k)
+                    if nxt <= 0 or (c_win is None and done + k + nxt > total - n_win):
+                        break
+                    k += nxt
             ok = sim.step(k)
             done += k
             if on_step is not None and ok:

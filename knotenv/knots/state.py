@@ -71,8 +71,8 @@ def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[f
         )
     z = yarn[:, 2]
     dx, dy = np.empty((2, len(z))), np.empty((2, len(z)))
-    dx[0], dy[0] = np.interp(z, lz, left[:, 0]), np.interp(z, lz, left[:, 1])
-    dx[1], dy[1] = np.interp(z, rz, right[:, 0]), np.interp(z, rz, right[:, 1])
+    dx[0], dy[0] = topology.interp(z, lz, left[:, 0]), topology.interp(z, lz, left[:, 1])
+    dx[1], dy[1] = topology.interp(z, rz, right[:, 0]), topology.interp(z, rz, right[:, 1])
     np.subtract(yarn[:, 0], dx, out=dx)
     np.subtract(yarn[:, 1], dy, out=dy)
     return topology.turns_pair(dx, dy)

@@ -49,6 +49,18 @@ from typing import NamedTuple
 
 import numpy as np
 
+try:  # the compiled function np.interp calls for real data, after its Python-level checks
+    from numpy._core.multiarray import interp as _compiled_interp
+except ImportError:  # numpy < 2
+    from numpy.core.multiarray import interp as _compiled_interp
+
+
+def interp(x, xp, fp) -> np.ndarray:
+    """``np.interp(x, xp, fp)`` for real ``fp`` without its Python wrapper: the same compiled call, the same bits
+    (a knot observation samples the warps a dozen times, and the env's wraps four times every step)."""
+    return _compiled_interp(x, xp, fp, None, None)
+
+
 RIGHTWARD, LEFTWARD = "→", "←"
 _FLIP = {RIGHTWARD: LEFTWARD, LEFTWARD: RIGHTWARD}
 _SWAP = {"L": "R", "R": "L"}
@@ -147,7 +159,7 @@ def warp_line(warp) -> WarpLine:
 def warp_xy(warp, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Warp x(z), y(z) at the given heights (linear, clamped to the ends)."""
     w = warp_line(warp)
-    return np.interp(z, w.z, w.x), np.interp(z, w.z, w.y)
+    return interp(z, w.z, w.x), interp(z, w.z, w.y)
 
 
 class WarpSamples(NamedTuple):
@@ -172,13 +184,13 @@ def sample_warps(yarn: np.ndarray, left_warp, right_warp) -> WarpSamples:
 def warp_x(warp, z: np.ndarray) -> np.ndarray:
     """Warp x(z) alone (the x of :func:`warp_xy`)."""
     w = warp_line(warp)
-    return np.interp(z, w.z, w.x)
+    return interp(z, w.z, w.x)
 
 
 def warp_y(warp, z: np.ndarray) -> np.ndarray:
     """Warp y(z) alone (the y of :func:`warp_xy`)."""
     w = warp_line(warp)
-    return np.interp(z, w.z, w.y)
+    return interp(z, w.z, w.y)
 
 
 def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
@@ -192,11 +204,12 @@ def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
 
 def turns_pair(dx: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     """Signed turns of (2, N) offsets ``dx``, ``dy`` of a curve from two warps (overwritten: no temporaries)."""
-    da = np.diff(np.arctan2(dy, dx, out=dx), axis=1)
+    ang = np.arctan2(dy, dx, out=dx)
+    da = ang[:, 1:] - ang[:, :-1]  # (np.diff's own arithmetic)
     da += np.pi
     np.remainder(da, 2.0 * np.pi, out=da)
     da -= np.pi
-    left, right = da.sum(axis=1) / (2.0 * np.pi)
+    left, right = np.add.reduce(da, axis=1) / (2.0 * np.pi)  # (ndarray.sum's reduction)
     return float(left), float(right)
 
 

@@ -319,6 +319,13 @@ class Simulator:
             if ga[eq] and force[eq] > hold:
                 ga[eq] = 0
 
+    def grasps_idle(self) -> bool:
+        """No grasp or handler on and every jaw open past where a grasp could close: :meth:`update_grasps` then
+        changes nothing for as long as the jaws stay open (the pull test steps such frames in blocks)."""
+        if any(self.eq_flags()):
+            return False
+        return min(self._views.qpos[self._grasp_jaw].tolist()) >= 0.3 * self.jaw_open
+
     def eq_flags(self) -> list[int]:
         """Active flags, one read: the grasps in ``GRASPS`` order, then the pile handlers 0, 1 and mid."""
         return self._views.eq_active[self._flag_eqs].tolist()
