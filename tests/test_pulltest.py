@@ -177,7 +177,7 @@ def test_the_pull_stepped_in_blocks_is_the_pull_frame_by_frame():
         s = _settled_knot(collar_rise=1.1e-3)
         calls = []
         step = s.step
-        s.step = lambda n=None, step=step: calls.append(n) or step(n)
+        s.step = lambda n=None, step=step, calls=calls: calls.append(n) or step(n)
         t = s.cfg.task
         res = pull_test(s, t.pull_force, t.pull_duration, t.seat_tolerance, 2.5e-3, ramp=t.pull_ramp, on_step=hook)
         runs.append((res, s.data.qpos.copy(), s.time, calls))
