@@ -8,13 +8,14 @@
 env:
   yarn:
     joint_type: hinge_pair
+    self_exclude: 3
   warp:
-    target_segments: 3
+    target_segments: 2
     neighbour_segments: 1
   sim:
     timestep: 9.090909090909091e-4  # 1/1100 s
     frame_skip: 11
-    tolerance: 1.0e-5
+    tolerance: 3.0e-5
     noslip_phase: pull
     jacobian: dense
   weaver:

@@ -387,12 +387,16 @@ FAST_OVERRIDES: dict[str, Any] = {
     "yarn.joint_type": "hinge_pair",
     # (the graded yarn, yarn.segments / yarn.tail_segments, is the default at both fidelities: on fast's hinge pairs
     # 1.34x less CPU per sim-s than 26 uniform segments and L1 100/100; uniform 20: 95/100, 18: 60/100)
-    "sim.tolerance": 1e-5,
+    "sim.tolerance": 3e-5,  # (1e-5 until session 18: see below)
     # the dense constraint Jacobian (MuJoCo picks sparse from 60 DoF): the same equations, 1.21x less CPU per sim-s
     # (interleaved, seeds 10000-10001), L1 198/200 (sparse: 197/200); at standard only 1.04x (docs/speed-levers.md)
     "sim.jacobian": "dense",
-    "warp.target_segments": 3,
+    "warp.target_segments": 2,
     "warp.neighbour_segments": 1,
+    # (session 18: tolerance 1e-5 -> 3e-5, target warps 3 -> 2 links, yarn.self_exclude 2 -> 3, together 1.08x less
+    # CPU per sim-s (interleaved, seeds 10000-10001, both tie; alone 1.04x / 1.03x / 1.02x in session 17), L1 197/200
+    # (198/200 before), L2 96/100 (93), L0 20/20, random delta actions 0/600 unstable; docs/speed-levers.md)
+    "yarn.self_exclude": 3,
     # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the
     # knot 185/200 against 193/200, so standard keeps it always on (docs/speed-levers.md)
     "sim.noslip_phase": "pull",
