@@ -239,7 +239,7 @@ class KnotEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not (np.abs(a) <= 1.0 + 1e-6).all():  # false for NaN too: one test on the hot path, the reason below
+        if not np.maximum.reduce(np.abs(a)) <= 1.0 + 1e-6:  # false for NaN too: one test on the hot path (reason below)
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"action must be finite, got {a}")
             raise ValueError(f"action must lie in [-1, 1], got min {a.min():.3g} max {a.max():.3g}")

@@ -139,7 +139,7 @@ def pull_test(
             reason = f"class changed to {st.knot_class!r} in the {name} pull"
     for b in ends:
         xf[b, :3] = 0.0
-    after = state() if ok else before
+    after = st if ok else before  # (the last pull's own end state: nothing stepped since)
     disp = float(np.linalg.norm(after.center - before.center))
     if not ok:
         reason = "unstable"

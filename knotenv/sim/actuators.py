@@ -52,20 +52,20 @@ def describe(model: mujoco.MjModel, names: tuple[str, ...], prefix: str) -> tupl
 
 def to_action(acts: tuple[Actuator, ...], targets: np.ndarray) -> np.ndarray:
     """SI targets → normalized actions in [-1, 1] (grips: +1 closes)."""
-    lo, hi, sign = _arrays(acts)
+    lo, hi, sign, _ = _arrays(acts)
     return np.clip(sign * (2.0 * (np.asarray(targets) - lo) / (hi - lo) - 1.0), -1.0, 1.0)
 
 
 def from_action(acts: tuple[Actuator, ...], action: np.ndarray) -> np.ndarray:
     """Normalized actions in [-1, 1] → SI targets (grips: +1 closes)."""
-    lo, hi, sign = _arrays(acts)
-    return lo + (sign * np.asarray(action, dtype=np.float64) + 1.0) * 0.5 * (hi - lo)
+    lo, _, sign, half_span = _arrays(acts)
+    return lo + (sign * np.asarray(action, dtype=np.float64) + 1.0) * half_span  # (x 0.5 is exact: the same bits)
 
 
 _ARRAYS: dict[int, tuple] = {}  # id(list) -> (list, arrays): the list is kept, so its id is never reused
 
 
-def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Low, high and sign arrays of a drive list (built once per list: the env maps an action every step).
 
     Looked up by identity: a ``functools.cache`` hashed all 12 frozen drives on every call (4 µs per action).
@@ -80,10 +80,12 @@ def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndar
     return out
 
 
-def _build_arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _build_arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Low, high, sign (-1 where +1 closes at the low end) and half the range of each drive."""
     lo = np.array([a.low for a in acts])
     hi = np.array([a.high for a in acts])
     sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in acts])
-    for x in (lo, hi, sign):
+    half_span = 0.5 * (hi - lo)
+    for x in (lo, hi, sign, half_span):
         x.flags.writeable = False
-    return lo, hi, sign
+    return lo, hi, sign, half_span
