@@ -108,7 +108,7 @@ def knot_gap(
     for w in (left, right):
         dx = pts[:, 0] - topology.warp_x(w, pts[:, 2])
         sx = np.sign(dx)
-        k = np.flatnonzero(sx[:-1] != sx[1:])
+        k = (sx[:-1] != sx[1:]).nonzero()[0]
         if k.size == 0:
             continue
         j = np.where(np.abs(dx[k]) < np.abs(dx[k + 1]), k, k + 1)  # the substep point nearer the warp line

@@ -158,7 +158,7 @@ def warp_line(warp) -> WarpLine:
 
 def warp_xy(warp, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Warp x(z), y(z) at the given heights (linear, clamped to the ends)."""
-    w = warp_line(warp)
+    w = warp if type(warp) is WarpLine else warp_line(warp)  # (most callers pass a line: no call)
     return interp(z, w.z, w.x), interp(z, w.z, w.y)
 
 
@@ -183,13 +183,13 @@ def sample_warps(yarn: np.ndarray, left_warp, right_warp) -> WarpSamples:
 
 def warp_x(warp, z: np.ndarray) -> np.ndarray:
     """Warp x(z) alone (the x of :func:`warp_xy`)."""
-    w = warp_line(warp)
+    w = warp if type(warp) is WarpLine else warp_line(warp)
     return interp(z, w.z, w.x)
 
 
 def warp_y(warp, z: np.ndarray) -> np.ndarray:
     """Warp y(z) alone (the y of :func:`warp_xy`)."""
-    w = warp_line(warp)
+    w = warp if type(warp) is WarpLine else warp_line(warp)
     return interp(z, w.z, w.y)
 
 
@@ -199,7 +199,10 @@ def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
     c = _points(curve)
     if len(c) < 2:
         return 0.0, 0.0
-    return turns_pair(c[:, 0] - np.stack((at.lx, at.rx)), c[:, 1] - np.stack((at.ly, at.ry)))
+    n = len(at.lx)  # (both warps' samples as rows: concatenate, without np.stack's Python)
+    return turns_pair(
+        c[:, 0] - np.concatenate((at.lx, at.rx)).reshape(2, n), c[:, 1] - np.concatenate((at.ly, at.ry)).reshape(2, n)
+    )
 
 
 def turns_pair(dx: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
@@ -245,7 +248,7 @@ def tail_span(
     wys = (warp_y(left_warp, yarn[:, 2]), warp_y(right_warp, yarn[:, 2])) if at is None else (at.ly, at.ry)
     for wy in wys:
         near |= yarn[:, 1] > wy - clearance
-    idx = np.flatnonzero(near)
+    idx = near.nonzero()[0]
     if idx.size == 0:
         return 0, n - 1
     return int(idx[0]), int(idx[-1])
@@ -277,7 +280,7 @@ def crossings(
     for name, warp, wx in _warps_x(left_warp, right_warp, y, at, a, b):
         d = y[:, 0] - wx
         pos = d >= 0.0  # a point exactly on the warp line counts as right of it
-        idx = np.flatnonzero(pos[:-1] != pos[1:])
+        idx = (pos[:-1] != pos[1:]).nonzero()[0]
         if idx.size == 0:
             continue
         t = d[idx] / (d[idx] - d[idx + 1])
@@ -315,7 +318,7 @@ def knot_span(
     idx = []
     for _, _, wx in _warps_x(left_warp, right_warp, seg, at, a, b):
         pos = seg[:, 0] - wx >= 0.0
-        idx.extend(np.flatnonzero(pos[:-1] != pos[1:]).tolist())
+        idx.extend((pos[:-1] != pos[1:]).nonzero()[0].tolist())
     if not idx:
         return 0, len(y) - 1
     return a + min(idx), min(len(y) - 1, a + max(idx) + 1)
