@@ -257,7 +257,7 @@ class KnotEnv(gym.Env):
             grasps = self._snap["grasps"]
             self._refresh_knot(full=not self._snap["held"])
             if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
-                self._first_grasp = self.sim.time
+                self._first_grasp = self._snap["time"]
             self._failure = self._check_failure()
             if self._failure:
                 terminated = True
@@ -281,7 +281,7 @@ class KnotEnv(gym.Env):
                             self._failure = (
                                 f"knot too loose: gap {self._gap_at_pull * 1e3:.2f} mm > {task.max_gap * 1e3:.2f} mm"
                             )
-            if not (terminated or truncated) and self.sim.time >= task.time_limit - 1e-9:
+            if not (terminated or truncated) and self._snap["time"] >= task.time_limit - 1e-9:
                 truncated = True
                 self._failure = "time limit"
             if (terminated or truncated) and self._pull is None and self._since_check:
@@ -341,6 +341,7 @@ class KnotEnv(gym.Env):
             "max_tension": max(tensions),
             "grasps": s.grasp_active(flags),
             "held": s.held(flags),  # any grasp or handler on
+            "time": s.time,  # sim time, s
         }
 
     def _observe_knot(self) -> KnotState:
@@ -395,8 +396,8 @@ class KnotEnv(gym.Env):
             return "warp tension over break limit"
         if self._first_grasp is not None and not snap["held"] and self._knot.knot_class == "none":
             if self._loose_since is None:
-                self._loose_since = self.sim.time
-            elif self.sim.time - self._loose_since >= LOOSE_TIME:
+                self._loose_since = snap["time"]
+            elif snap["time"] - self._loose_since >= LOOSE_TIME:
                 return "released without a knot"
         else:
             self._loose_since = None
@@ -411,8 +412,8 @@ class KnotEnv(gym.Env):
             self._released_since = None
             return False
         if self._released_since is None:
-            self._released_since = self.sim.time
-        return self.sim.time - self._released_since >= SETTLE_TIME
+            self._released_since = self._snap["time"]
+        return self._snap["time"] - self._released_since >= SETTLE_TIME
 
     def _clear_and_pull(self) -> PullResult:
         """Move the weaver clear of the knot (lift the arm, retract the tools), let it settle, then pull.

@@ -46,6 +46,6 @@ def reward_terms(
         "progress": cfg.w_progress * (phi - phi_prev),
         "success": cfg.w_success * float(success),
         "tension": -cfg.w_tension * over,
-        "action": -cfg.w_action * float(np.add.reduce(np.square(action), axis=None) / np.size(action)),
+        "action": -cfg.w_action * float(np.add.reduce(np.square(action), axis=None) / action.size),
         "failure": -cfg.w_failure * float(failure),
     }
