@@ -317,14 +317,15 @@ class TaskConfig:
     seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: max knot displacement, m")
     max_gap: float = F(3e-4, 0.0, 5e-3, "success needs the knot tight: largest yarn–warp gap at its crossings, m")
     knot_check_every: int = F(
-        8,
+        16,
         1,
         50,
         "speed lever: while a grasp or the pile handler holds the yarn, the knot's class, word, tails, height and "
         "gap (reward potential, info) are observed every this many env steps, its wraps (the observation's) every "
         "step; once the yarn is free (the pull and release checks) every step, and on the episode's last step. "
         "Observations, actions and terminations do not change with it; the reward's potential moves at most k - 1 "
-        "steps late. 8 (80 ms): fast env overhead ~12 % -> ~9 % (docs/benchmarks.md); 1: every step",
+        "steps late. 8 (80 ms, session 13): fast env overhead ~12 % -> ~9 %; 16 (160 ms, session 18): the env's "
+        "Python per fast episode -9 % more (docs/benchmarks.md); 1: every step",
     )
     seated_height: float = F(4e-3, 5e-4, 0.02, "knot counts as seated within this height above the fell")
     yarn_keypoints: int = F(9, 3, 96, "yarn centre-line keypoints in the observation")
