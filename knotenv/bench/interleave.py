@@ -66,6 +66,10 @@ FAST_BEFORE = {
     "sim.iterations": 30,
     "sim.ls_iterations": 20,
     "sim.noslip_phase": "always",
+    # the fields fast has changed since, at their values then (session 17: the Jacobian; session 18: the rest)
+    "sim.jacobian": "auto",
+    "warp.target_segments": 3,
+    "yarn.self_exclude": 2,
 }
 
 
