@@ -162,6 +162,23 @@ def test_pixels_do_not_change_the_physics(gl, randomize):
         assert np.array_equal(s, p["state"])  # bit-identical, second (unseeded) episode included
 
 
+def test_the_lean_rgb_render_is_the_renderers_image(gl):
+    """``render_rgb`` (issue #16's per-frame budget) gives exactly ``mujoco.Renderer.render``'s pixels, and the fixed
+    cameras' cached aim is the one computed every frame, jitter included."""
+    env = make(randomize=1, pixels={"cameras": ["closeup", "side"]})
+    rollout(env, seed=2, steps=15)
+    po = env.unwrapped.pixel_obs
+    r = po._renderer
+    for i, (cfg, cam) in enumerate(zip(po.cams, po._mjcams, strict=True)):
+        a = po._appearance.cam_dlookat
+        assert np.array_equal(po._aim(i, cfg), po._lookat(cfg) + (0.0 if a is None else a[i]))
+        r.update_scene(env.unwrapped.sim.data, camera=cam)
+        img = r.render_rgb()
+        assert img.shape == (84, 84, 3) and img.flags.c_contiguous and img.std() > 5.0
+        assert np.array_equal(img, r.render())
+        assert r.render_rgb() is not img  # a new array per frame: the observations already returned keep theirs
+
+
 def test_image_follows_the_yarn(gl):
     env = make("state+pixels", pixels={"cameras": ["closeup", "side"]})
     obs = rollout(env, seed=0, steps=20)

@@ -25,6 +25,8 @@ import ctypes.util
 import os
 import sys
 
+import numpy as np
+
 HEADLESS = ("egl", "osmesa")
 _chosen: str | None = None
 
@@ -94,12 +96,31 @@ def ensure_backend() -> str:
 
 
 def make_renderer(model, height: int, width: int, max_geom: int = 10000):
-    """A ``mujoco.Renderer``; a failed GL context becomes :class:`PixelsUnavailableError` naming the backend."""
+    """A ``mujoco.Renderer`` (with :meth:`render_rgb`); a failed GL context becomes :class:`PixelsUnavailableError`
+    naming the backend."""
     import mujoco
 
     backend = ensure_backend()
+
+    class _Renderer(mujoco.Renderer):
+        def render_rgb(self) -> np.ndarray:
+            """``render()`` of an RGB image without its per-call bookkeeping, the same pixels (tested).
+
+            ``Renderer.render`` saves and restores the scene's flags (for its depth and segmentation modes), checks
+            the output's shape and flips the image in place through a temporary; per 84 x 84 frame that was about
+            4 % of the render, which pixel observations pay every env step (issue #16's 30 % budget).
+            """
+            if self._gl_context:
+                self._gl_context.make_current()
+            buf = self._rgb_buffer
+            mujoco.mjr_render(self._rect, self._scene, self._mjr_context)
+            mujoco.mjr_readPixels(buf, None, self._rect, self._mjr_context)
+            return buf[::-1].copy() if self._gl_context else buf.copy()  # EGL and OSMesa read bottom row first
+
     try:
-        return mujoco.Renderer(model, height, width, max_geom=max_geom)
+        r = _Renderer(model, height, width, max_geom=max_geom)
+        r._rgb_buffer = np.empty((height, width, 3), np.uint8)
+        return r
     except (RuntimeError, ImportError, OSError, mujoco.FatalError) as e:  # not ValueError: a bad size is a bug
         msg = f"could not create an offscreen OpenGL context with MUJOCO_GL={backend}: {e}"
         raise PixelsUnavailableError(msg) from e

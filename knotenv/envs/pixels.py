@@ -88,6 +88,7 @@ class PixelObservations:
         self._appearance = app.Appearance()
         self._frames: collections.deque = collections.deque(maxlen=c.frame_stack)
         self._mjcams: list = []
+        self._aims: dict[int, np.ndarray] = {}
         self.last_state: np.ndarray | None = None
 
     # ------------------------------------------------------------------ renderer
@@ -124,9 +125,20 @@ class PixelObservations:
         rng = self.env.np_random.spawn(1)[0]  # a child stream: the parent (physics) RNG does not advance
         self._appearance = app.sample(level, rng, self.model.nlight, len(self.cams))
         self._look.apply(self._appearance)
+        self._aims = {}  # the fixed cameras' look-at points of this episode (_aim)
         import mujoco
 
         mujoco.mj_camlight(self.model, self.env.sim.data)  # light positions of this episode, before the first frame
+
+    def _aim(self, i: int, cam) -> np.ndarray:
+        """Camera ``i``'s look-at point with this episode's jitter; a fixed camera's is the same all episode."""
+        a = self._appearance
+        if cam.track_knot_site:
+            return self._lookat(cam) + (0.0 if a.cam_dlookat is None else a.cam_dlookat[i])
+        aim = self._aims.get(i)
+        if aim is None:
+            aim = self._aims[i] = self._lookat(cam) + (0.0 if a.cam_dlookat is None else a.cam_dlookat[i])
+        return aim
 
     def _lookat(self, cam) -> np.ndarray:
         site = np.asarray(self.env.knot_site, dtype=float)
@@ -151,16 +163,16 @@ class PixelObservations:
         out = []
         try:
             for i, (cfg, cam) in enumerate(zip(self.cams, self._mjcams, strict=True)):
-                cam.lookat[:] = self._lookat(cfg) + (0.0 if a.cam_dlookat is None else a.cam_dlookat[i])
+                cam.lookat[:] = self._aim(i, cfg)
                 da = (0.0, 0.0) if a.cam_dangle is None else a.cam_dangle[i]
                 cam.azimuth = cfg.azimuth + da[0]
-                cam.elevation = float(np.clip(cfg.elevation + da[1], -89.9, 89.9))
+                cam.elevation = min(max(cfg.elevation + float(da[1]), -89.9), 89.9)  # (np.clip's number, no wrapper)
                 cam.distance = cfg.distance * (1.0 if a.cam_dscale is None else a.cam_dscale[i])
                 vis.fovy = cfg.fovy  # a free camera's field of view is the model's global one
                 r.update_scene(self.env.sim.data, camera=cam)
                 r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.cfg.shadows
                 r.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
-                out.append(r.render())
+                out.append(r.render_rgb())
         finally:
             vis.fovy = fovy0
         return out[0] if len(out) == 1 else np.concatenate(out, axis=-1)
