@@ -69,10 +69,9 @@ def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[f
         return topology.winding_pair(
             yarn, topology.sample_warps(yarn, topology.warp_line(left), topology.warp_line(right))
         )
-    z = yarn[:, 2]
-    dx, dy = np.empty((2, len(z))), np.empty((2, len(z)))
-    dx[0], dy[0] = topology.interp(z, lz, left[:, 0]), topology.interp(z, lz, left[:, 1])
-    dx[1], dy[1] = topology.interp(z, rz, right[:, 0]), topology.interp(z, rz, right[:, 1])
+    z, interp = yarn[:, 2], topology.interp
+    dx = np.array((interp(z, lz, left[:, 0]), interp(z, rz, right[:, 0])))  # (2, N): both warps' rows at once
+    dy = np.array((interp(z, lz, left[:, 1]), interp(z, rz, right[:, 1])))
     np.subtract(yarn[:, 0], dx, out=dx)
     np.subtract(yarn[:, 1], dy, out=dy)
     return topology.turns_pair(dx, dy)

@@ -205,6 +205,9 @@ def winding_pair(curve: np.ndarray, at: WarpSamples) -> tuple[float, float]:
     )
 
 
+_TURN = 2.0 * np.pi
+
+
 def turns_pair(dx: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     """Signed turns of (2, N) offsets ``dx``, ``dy`` of a curve from two warps (overwritten: no temporaries)."""
     ang = np.arctan2(dy, dx, out=dx)
@@ -212,8 +215,8 @@ def turns_pair(dx: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     da += np.pi
     np.remainder(da, 2.0 * np.pi, out=da)
     da -= np.pi
-    left, right = np.add.reduce(da, axis=1) / (2.0 * np.pi)  # (ndarray.sum's reduction)
-    return float(left), float(right)
+    left, right = np.add.reduce(da, axis=1).tolist()  # (ndarray.sum's reduction)
+    return left / _TURN, right / _TURN  # (a float division: numpy's bits)
 
 
 def winding_turns(curve: np.ndarray, warp: np.ndarray, closed: bool = False, *, xy=None) -> float:
