@@ -120,3 +120,21 @@ def test_interleaved_ratio_plays_both_sides_on_the_same_seeds():
     assert r["old_failures"] == r["new_failures"] == ["time limit"]
     assert r["speedup"] == pytest.approx(r["old_cpu_per_sim_s"] / r["new_cpu_per_sim_s"])
     assert r["old_cpu_per_sim_s"] > 0 and r["new_cpu_per_sim_s"] > 0
+
+
+def test_self_exclude_sets_which_yarn_segments_never_collide():
+    """``yarn.self_exclude`` (fast: 3, a speed crutch): segment pairs up to that far apart are excluded from contact."""
+    pairs = {}
+    for k in (2, 3):
+        m = Simulator(make_config({"yarn.self_exclude": k}, fidelity="fast")).model
+        body = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b): b for b in range(m.nbody)}
+        sig = set(m.exclude_signature.tolist())
+        pairs[k] = {
+            (i, j)
+            for i in range(20)
+            for j in range(i + 1, 20)
+            if (body[f"yarn/seg{i}"] << 16) + body[f"yarn/seg{j}"] in sig
+            or (body[f"yarn/seg{j}"] << 16) + body[f"yarn/seg{i}"] in sig
+        }
+    assert (0, 2) in pairs[2] and (0, 3) not in pairs[2]
+    assert (0, 3) in pairs[3] and (0, 4) not in pairs[3] and pairs[2] < pairs[3]

@@ -22,6 +22,7 @@ ignore the variable. Mesa reads it when the first GL context is created.
 from __future__ import annotations
 
 import ctypes.util
+import functools
 import os
 import sys
 
@@ -96,13 +97,26 @@ def ensure_backend() -> str:
 
 
 def make_renderer(model, height: int, width: int, max_geom: int = 10000):
-    """A ``mujoco.Renderer`` (with :meth:`render_rgb`); a failed GL context becomes :class:`PixelsUnavailableError`
+    """A ``mujoco.Renderer`` (with ``render_rgb``); a failed GL context becomes :class:`PixelsUnavailableError`
     naming the backend."""
     import mujoco
 
     backend = ensure_backend()
+    try:
+        r = _renderer_class()(model, height, width, max_geom=max_geom)
+        r._rgb_buffer = np.empty((height, width, 3), np.uint8)
+        return r
+    except (RuntimeError, ImportError, OSError, mujoco.FatalError) as e:  # not ValueError: a bad size is a bug
+        msg = f"could not create an offscreen OpenGL context with MUJOCO_GL={backend}: {e}"
+        raise PixelsUnavailableError(msg) from e
 
-    class _Renderer(mujoco.Renderer):
+
+@functools.cache
+def _renderer_class():
+    """``mujoco.Renderer`` with ``render_rgb`` (built on first use: mujoco is imported once the backend is chosen)."""
+    import mujoco
+
+    class Renderer(mujoco.Renderer):
         def render_rgb(self) -> np.ndarray:
             """``render()`` of an RGB image without its per-call bookkeeping, the same pixels (tested).
 
@@ -117,13 +131,7 @@ def make_renderer(model, height: int, width: int, max_geom: int = 10000):
             mujoco.mjr_readPixels(buf, None, self._rect, self._mjr_context)
             return buf[::-1].copy() if self._gl_context else buf.copy()  # EGL and OSMesa read bottom row first
 
-    try:
-        r = _Renderer(model, height, width, max_geom=max_geom)
-        r._rgb_buffer = np.empty((height, width, 3), np.uint8)
-        return r
-    except (RuntimeError, ImportError, OSError, mujoco.FatalError) as e:  # not ValueError: a bad size is a bug
-        msg = f"could not create an offscreen OpenGL context with MUJOCO_GL={backend}: {e}"
-        raise PixelsUnavailableError(msg) from e
+    return Renderer
 
 
 __all__ = ["PixelsUnavailableError", "ensure_backend", "make_renderer"]

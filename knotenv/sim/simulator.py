@@ -37,6 +37,9 @@ class _Views(NamedTuple):
     eq_active: np.ndarray
 
 
+# A grasp closes when its jaw is closed past this fraction of weaver.jaw_travel near the yarn end, and opens again past
+# the second (update_grasps; grasps_idle asks whether the first can happen)
+_JAW_CLOSES, _JAW_OPENS = 0.3, 0.5
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)  # an int: numpy compares with a pybind enum 20x slower
 
 
@@ -283,10 +286,10 @@ class Simulator:
         jaws, on = qpos[self._grasp_jaw].tolist(), ga[self._flag_eqs].tolist()
         for i, ((eq_id, site, _, end), jaw) in enumerate(zip(self._grasp_list, jaws, strict=True)):
             if on[i]:
-                if jaw > 0.5 * self.jaw_open:
+                if jaw > _JAW_OPENS * self.jaw_open:
                     ga[eq_id] = on[i] = 0
                 continue
-            if jaw < 0.3 * self.jaw_open and self._in_jaw(eq_id, d.site_xpos[site] - d.site_xpos[end], cap):
+            if jaw < _JAW_CLOSES * self.jaw_open and self._in_jaw(eq_id, d.site_xpos[site] - d.site_xpos[end], cap):
                 gb = m.site_bodyid[site]
                 m.eq_data[eq_id, 0:3] = m.site_pos[end]
                 p = d.site_xpos[end]
@@ -324,7 +327,7 @@ class Simulator:
         changes nothing for as long as the jaws stay open (the pull test steps such frames in blocks)."""
         if any(self.eq_flags()):
             return False
-        return min(self._views.qpos[self._grasp_jaw].tolist()) >= 0.3 * self.jaw_open
+        return min(self._views.qpos[self._grasp_jaw].tolist()) >= _JAW_CLOSES * self.jaw_open
 
     def eq_flags(self) -> list[int]:
         """Active flags, one read: the grasps in ``GRASPS`` order, then the pile handlers 0, 1 and mid."""
