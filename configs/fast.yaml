@@ -7,7 +7,6 @@
 # (tests/test_train.py checks it stays equal to fidelity="fast").
 env:
   yarn:
-    joint_type: hinge_pair
     self_exclude: 3
   warp:
     target_segments: 2
@@ -16,7 +15,5 @@ env:
     timestep: 9.090909090909091e-4  # 1/1100 s
     frame_skip: 11
     tolerance: 3.0e-5
-    noslip_phase: pull
-    jacobian: dense
   weaver:
     coupling_solref: 1.8181818181818182e-3  # 2 x the step

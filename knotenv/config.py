@@ -100,13 +100,13 @@ class YarnConfig:
         "2 * yarn.tail_segments segments; each tail, (yarn.length - core_length) / 2, into yarn.tail_segments, m",
     )
     joint_type: str = F(
-        "ball",
+        "hinge_pair",
         choices=("ball", "hinge_pair"),
-        doc="speed lever (standard: off; fast: on, with 20 graded segments): 'hinge_pair' joins segments by two "
-        "bending hinges (no twist DoF, 1 DoF fewer per joint) instead of a ball joint: L1 std 1.43x, but the three "
-        "levers together cost the standard knot 13 points at level 1; at fast on 24 segments 1.43x and 93/100, on 28 "
-        "1.20x and 98/100, on 26 with tolerance 1e-5 1.12x more and 98/100 (docs/speed-levers.md); singular at 16 "
-        "segments (a wrap bends > 90 deg per joint there)",
+        doc="speed lever (both fidelities since session 19): 'hinge_pair' joins segments by two bending hinges (no "
+        "twist DoF, 1 DoF fewer per joint) instead of a ball joint. At standard with noslip always on it loosened "
+        "the knot (L1 177/200, 1.41x); with noslip only for the pull (sim.noslip_phase) the knot stays tight "
+        "(docs/speed-levers.md, session 19). At fast on 24 uniform segments 1.43x and 93/100, on 28 1.20x and "
+        "98/100; singular at 16 segments (a wrap bends > 90 deg per joint there)",
     )
 
 
@@ -214,13 +214,13 @@ class WeaverConfig:
         "chatter threw the legs off (L1, seeds 10000-10079: first half kept both wraps 75/80 at 5 N, 80/80 at 1 N)",
     )
     coupling_solref: float = F(
-        5e-4,
+        1 / 1500,
         1e-4,
         0.1,
         "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; MuJoCo's "
         "soft equality is mass-scaled, so on a 2 g jaw its default 20 ms let the undriven right jaw lag 0.7 mm "
-        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 0.5 ms = 2 x the standard timestep (MuJoCo "
-        "clamps it to 2 x timestep where the step is coarser; at 0.4 ms: 0.01 mm)",
+        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 2 x the standard 1/3000 s timestep, MuJoCo's "
+        "smallest (it clamps shorter time constants to 2 x timestep; at 0.4 ms: 0.01 mm)",
     )
     finger_mass: float = F(2e-3, 1e-4, 0.1, "mass of each finger's slide body (arm 1/2, pad 1/4 of it), kg")
     finger_damping: float = F(0.05, 0.0, 10.0, "finger slide damping, N·s/m")
@@ -245,8 +245,14 @@ NOSLIP_PHASES = ("always", "pull")
 class SimConfig:
     """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
 
-    timestep: float = F(2.5e-4, 2e-5, 2e-3, "crutch: physics timestep, s (docs/numerical-crutches.md)")
-    frame_skip: int = F(40, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
+    timestep: float = F(
+        1 / 3000,
+        2e-5,
+        2e-3,
+        "crutch: physics timestep, s (docs/numerical-crutches.md); 0.25 ms until session 19, when 1/3000 s with "
+        "the hinge pairs and noslip for the pull only kept the knot and the loom (docs/speed-levers.md)",
+    )
+    frame_skip: int = F(30, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
     integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
     solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
     cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
@@ -261,12 +267,12 @@ class SimConfig:
     )
     ls_iterations: int = F(50, 1, 1000, "line-search iterations (a cap; 20 before session 14, see sim.iterations)")
     jacobian: str = F(
-        "auto",
+        "dense",
         choices=("auto", "dense", "sparse"),
-        doc="speed lever (standard: auto; fast: dense): constraint Jacobian layout (MuJoCo's opt.jacobian; auto = "
+        doc="speed lever (both fidelities: dense): constraint Jacobian layout (MuJoCo's opt.jacobian; auto = "
         "sparse from 60 DoF, so sparse here). The same equations in another memory layout, only the rounding "
         "differs: dense is 1.21x less CPU per sim-s at fast (its main island holds 72-78 of 84 DoF), 1.04x at "
-        "standard (docs/speed-levers.md)",
+        "standard on its ball joints (docs/speed-levers.md)",
     )
     tolerance: float = F(
         1e-8,
@@ -281,11 +287,13 @@ class SimConfig:
     )
     noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
     noslip_phase: str = F(
-        "always",
+        "pull",
         choices=NOSLIP_PHASES,
         doc="crutch: when the noslip passes run: 'always', or 'pull' = only from when the env moves the weaver "
         "clear for the pull test (clearing, settling, both pulls), where the released knot must not creep; "
-        "while the weaver holds the yarn, none. Noslip is 38 % of mj_step (docs/speed-levers.md)",
+        "while the weaver holds the yarn, none (MuJoCo's soft friction). Noslip is 36-59 % of standard's mj_step "
+        "(docs/speed-levers.md). 'always' was standard's until session 19: it judges a neighbour knot lying on "
+        "the target warps more strictly (docs/loom.md), but loosens the hinge-pair knot",
     )
     impratio: float = F(
         1.0,
@@ -382,25 +390,23 @@ class KnotEnvConfig:
 # the solver limits below, and runs 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with
 # 20 segments: 81/100. Then noslip only for the pull and a 0.625 ms step: 99/100.
 FAST_OVERRIDES: dict[str, Any] = {
-    # hinge-pair joints: on 28 segments (60 yarn DoF instead of 75 on 24 ball joints) 1.20x less CPU per sim-s, L1
-    # 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per joint for two
-    # hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100 (docs/speed-levers.md)
-    "yarn.joint_type": "hinge_pair",
+    # (hinge-pair joints, the dense Jacobian and noslip only for the pull came from here and became both fidelities'
+    # defaults in session 19. Hinge pairs: on 28 segments (60 yarn DoF instead of 75 on 24 ball joints) 1.20x less
+    # CPU per sim-s, L1 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per
+    # joint for two hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100)
     # (the graded yarn, yarn.segments / yarn.tail_segments, is the default at both fidelities: on fast's hinge pairs
     # 1.34x less CPU per sim-s than 26 uniform segments and L1 100/100; uniform 20: 95/100, 18: 60/100)
     "sim.tolerance": 3e-5,  # (1e-5 until session 18: see below)
-    # the dense constraint Jacobian (MuJoCo picks sparse from 60 DoF): the same equations, 1.21x less CPU per sim-s
-    # (interleaved, seeds 10000-10001), L1 198/200 (sparse: 197/200); at standard only 1.04x (docs/speed-levers.md)
-    "sim.jacobian": "dense",
+    # (the dense constraint Jacobian, MuJoCo's sparse from 60 DoF: the same equations, 1.21x less CPU per sim-s
+    # at fast, interleaved, seeds 10000-10001, L1 198/200, sparse: 197/200)
     "warp.target_segments": 2,
     "warp.neighbour_segments": 1,
     # (session 18: tolerance 1e-5 -> 3e-5, target warps 3 -> 2 links, yarn.self_exclude 2 -> 3, together 1.08x less
     # CPU per sim-s (interleaved, seeds 10000-10001, both tie; alone 1.04x / 1.03x / 1.02x in session 17), L1 197/200
     # (198/200 before), L2 96/100 (93), L0 20/20, random delta actions 0/600 unstable; docs/speed-levers.md)
     "yarn.self_exclude": 3,
-    # noslip only for the pull test: 1.25x less CPU per sim-s, L1 96/100 (was 91/100); at standard it cost the
-    # knot 185/200 against 193/200, so standard keeps it always on (docs/speed-levers.md)
-    "sim.noslip_phase": "pull",
+    # (noslip only for the pull test: 1.25x less CPU per sim-s at fast, L1 96/100, was 91/100; at standard on ball
+    # joints it cost the knot 185/200 against 193/200 in session 11, on its hinge pairs none: docs/speed-levers.md)
     # with noslip off while the weaver holds the yarn, the step could grow: L1 at 0.4 / 0.5 / 0.625 / 1 ms:
     # 96 / 98 / 99 / 85 of 100 (24 ball-joint segments); 0.625 ms was 1.43x less CPU per sim-s than 0.4 ms. On the
     # 26 hinge-pair segments, 0.625 / 0.833 / 0.909 / 1 ms: 98 / 98 / 98 / 97 of 100, and 0.833 ms is 1.20x less CPU
@@ -408,7 +414,7 @@ FAST_OVERRIDES: dict[str, Any] = {
     # (session 17, on the graded yarn and the dense Jacobian: 0.909 ms 1.09x less CPU per sim-s than 0.833 ms, L1
     # 198/200 as at 0.833 ms, L2 93/100 (94), L0 20/20, soak 0/600; 1 ms 1.19x but 96/100 with one unstable)
     "sim.timestep": 1 / 1100,
-    "sim.frame_skip": 11,  # the same 10 ms control period as standard
+    "sim.frame_skip": 11,  # the same 10 ms control period as standard (1/3000 s x 30)
     "weaver.coupling_solref": 1 / 550,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
     # (the solver caps sim.iterations / sim.ls_iterations = 100 / 50, now both fidelities' defaults, came from
     # here: at 0.4 ms with 30 / 20, uniform random delta actions left 1, 3 and 5 of 200 episodes unstable at levels

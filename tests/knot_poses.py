@@ -1,20 +1,15 @@
 """Hand-made yarn centre-lines for tests: a Ghiordes knot around the two target warps, or a spoiled one;
-the config of a scripted knot that is tied loose, and standard's yarn for fast-fidelity tests."""
+the config of a scripted knot that is tied loose."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from knotenv.bench.interleave import FAST_BEFORE
-from knotenv.config import YarnConfig
 
 # Fast fidelity at 16 yarn segments (1.9 mm chords) and the standard 0.2 ms step: the scripted symmetric knot
 # holds both pulls but never seats on its warps (gap > task.max_gap), so it must fail as too loose.
 LOOSE_16 = {**FAST_BEFORE, "yarn.segments": 16}  # the fast model before #12's second round, 16 segments
-
-# Standard fidelity's yarn (ball joints, its segment count), to lay over fast's coarse warps and step where a
-# test is about something other than the yarn model (fast's is hinge pairs on more segments).
-STANDARD_YARN = {"yarn.joint_type": YarnConfig().joint_type, "yarn.segments": YarnConfig().segments}
 
 
 def ghiordes(

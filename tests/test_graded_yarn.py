@@ -38,13 +38,17 @@ def test_graded_yarn_compiles_to_its_segment_lengths_masses_and_stiffness():
     np.testing.assert_allclose(m.geom_size[sim.yarn_geoms, 1], lengths / 2, rtol=1e-12)
     np.testing.assert_allclose(m.body_mass[sim.yarn_bodies], segment_masses(cfg.yarn), rtol=1e-12)
     # a tail joint is stiffer per radian in proportion to its shorter lever: EI over the mean of the two lengths
-    j_tail = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "yarn/yj0")  # joins segments 0 and 1 (tail, tail)
-    j_core = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "yarn/yj5")  # joins 5 and 6 (core, core)
-    j_edge = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "yarn/yj1")  # joins 1 and 2 (tail, core)
+    suffixes = ("",) if cfg.yarn.joint_type == "ball" else ("_y", "_z")  # a ball joint, or both hinges of a pair
+
+    def stiffness(i):  # of the joint(s) joining segments i and i + 1
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"yarn/yj{i}{s}") for s in suffixes]
+        assert min(ids) >= 0
+        return m.jnt_stiffness[ids]
+
     ei = cfg.yarn.bending_stiffness
-    assert m.jnt_stiffness[j_tail] == pytest.approx(ei / lengths[0])
-    assert m.jnt_stiffness[j_core] == pytest.approx(ei / lengths[5])
-    assert m.jnt_stiffness[j_edge] == pytest.approx(ei / ((lengths[1] + lengths[2]) / 2))
+    assert stiffness(0) == pytest.approx(ei / lengths[0])  # tail, tail
+    assert stiffness(5) == pytest.approx(ei / lengths[5])  # core, core
+    assert stiffness(1) == pytest.approx(ei / ((lengths[1] + lengths[2]) / 2))  # tail, core
     assert np.allclose(sim.site("yarn/end0"), pts[0]) and np.allclose(sim.site("yarn/end1"), pts[-1])
 
 

@@ -11,9 +11,10 @@ from knotenv.sim import neighbour_knot as nk
 from knotenv.sim.common import FINGER, PUSHER, SPREADER, YARN
 from knotenv.sim.simulator import Simulator
 from policies.scripted import SymmetricKnotPolicy
-from tests.knot_poses import STANDARD_YARN
 
 ON = {"fell.neighbour_knot": True}
+# Exact Coulomb friction throughout on the ball-joint yarn: standard's model until session 19 (docs/loom.md)
+EXACT_BALL = {"yarn.joint_type": "ball", "sim.noslip_phase": "always"}
 
 
 def _sim(**over):
@@ -160,13 +161,14 @@ def _tie(env, seed, options=None):
 def test_a_neighbour_on_the_target_pair_itself_spoils_the_knot():
     """The geometry acts: the previous knot's shape moved onto this knot's own warps blocks the new knot.
 
-    With noslip passes on throughout and standard's 24 ball-joint yarn, as at standard fidelity (the loom's),
-    on fast's coarse warps and step. With fast's noslip only for the pull (sim.noslip_phase), the soft friction
-    lets the new yarn slide down past the compliant neighbour and the knot seats anyway, and so does a
-    28-segment hinge-pair yarn with noslip on (measured before fast went to 26; docs/loom.md): the fast model
-    is no judge of neighbour contact.
+    With noslip passes on throughout and the ball-joint yarn (standard's model until session 19), on fast's
+    coarse warps and step. With noslip only for the pull (sim.noslip_phase, both fidelities' default since
+    session 19), the soft friction lets the new yarn slide down past the compliant neighbour on this seed and
+    the knot seats anyway (at standard too; at level 1 it was blocked on 3 of 4 seeds), and so did a 28-segment
+    hinge-pair yarn with noslip on: the defaults judge a neighbour on the knot's own warps leniently
+    (docs/loom.md).
     """
-    cfg = {**ON, **STANDARD_YARN, "sim.noslip_phase": "always"}
+    cfg = {**ON, **EXACT_BALL}
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=cfg)
     first = _tie(env, 0)
     assert first["is_success"], first["failure_reason"]

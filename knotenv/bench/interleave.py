@@ -25,14 +25,15 @@ from policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
 # The speed levers of #12 switched on (docs/speed-levers.md): ``new`` of the bench's ratio, the defaults ``old``.
-# Off at standard: together they cost the scripted knot 13 points at level 1 (89 % -> 76 %, 200 episodes each).
+# Off at standard: with the hinge pairs (its default since session 19) they cost the scripted knot 13 points at
+# level 1 (89 % -> 76 %, 200 episodes each, on the model then).
 LEVERS = {
-    "standard": {"sim.island": False, "sim.tolerance": 1e-5, "yarn.joint_type": "hinge_pair"},
+    "standard": {"sim.island": False, "sim.tolerance": 1e-5},
     # fast has taken the tolerance and the hinge pairs (knotenv.config.FAST_OVERRIDES); island solving off is
     # left: +1 %, and a posed knot of tests/test_pulltest.py went unstable with it
     "fast": {"sim.island": False},
 }
-# The lever fields at their values before #12 (= the defaults now).
+# The lever fields at their values before #12 (the defaults until session 19, when standard took the hinge pairs).
 PRE_12 = {
     "sim.island": True,
     "sim.tolerance": 1e-8,
@@ -51,6 +52,10 @@ STANDARD_BEFORE = {
     "weaver.coupling_solref": 4e-4,
     "sim.iterations": 30,
     "sim.ls_iterations": 20,
+    # the fields standard changed in session 19, at their values then (ball joints, noslip always, sparse Jacobian)
+    "yarn.joint_type": "ball",
+    "sim.noslip_phase": "always",
+    "sim.jacobian": "auto",
 }
 
 # The fast model before issue #12's second round (20 yarn segments at the standard 0.2 ms step): ``old`` of the
