@@ -29,8 +29,8 @@ ENV_ID = "knotenv/SymmetricKnot-v0"
 # level 1 (89 % -> 76 %, 200 episodes each, on the model then).
 LEVERS = {
     "standard": {"sim.island": False, "sim.tolerance": 1e-5},
-    # fast has taken the tolerance and the hinge pairs (knotenv.config.FAST_OVERRIDES); island solving off is
-    # left: +1 %, and a posed knot of tests/test_pulltest.py went unstable with it
+    # fast has its own tolerance (knotenv.config.FAST_OVERRIDES), and the hinge pairs are both fidelities' default;
+    # island solving off is left: +1 %, and a posed knot of tests/test_pulltest.py went unstable with it
     "fast": {"sim.island": False},
 }
 # The lever fields at their values before #12 (the defaults until session 19, when standard took the hinge pairs).
