@@ -84,3 +84,19 @@ def test_warp_tensions_read_from_the_leading_rows_match_the_equality_search():
         np.testing.assert_array_equal(sim.warp_tensions(), sim.equality_forces()[sim.pin_eqs])
         contacts = max(contacts, sim.data.ncon)
     assert contacts > 5 and sim.warp_tensions().min() > 0.5 * sim.cfg.warp.tension
+
+
+def test_handler_forces_read_from_the_row_layout_match_the_equality_search():
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", randomize=1)
+    obs, _ = env.reset(seed=3)
+    sim = env.unwrapped.sim
+    assert sim._eq_rows is not None  # connects and joint couplings only: the shortcut is on
+    policy = SymmetricKnotPolicy(env)
+    held = 0
+    for _ in range(120):  # handlers on, then handed over one by one, with contacts and grasps adding rows
+        obs, *_ = env.step(policy.predict(obs)[0])
+        sim._eq_forces = None
+        search = sim.equality_forces()[sim._handler_eqs].tolist()
+        assert sim._handler_forces() == search
+        held += sum(f > 0.0 for f in search)
+    assert held > 50

@@ -390,7 +390,8 @@ class KnotEnv(gym.Env):
     def _check_failure(self) -> str | None:
         snap = self._snap
         d = snap["yarn"] - self.knot_site
-        if np.maximum.reduce(np.einsum("ij,ij->i", d, d)) > DROP_DISTANCE**2:  # (np.max without its wrapper)
+        d *= d
+        if np.maximum.reduce(np.add.reduce(d, axis=1)) > DROP_DISTANCE**2:  # (np.max, np.sum without their wrappers)
             return "yarn dropped"
         if snap["max_tension"] > self.cfg.warp.break_tension:
             return "warp tension over break limit"

@@ -6,6 +6,7 @@ Knows nothing about rewards or observations; the task layer
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import mujoco
@@ -41,6 +42,15 @@ class _Views(NamedTuple):
 # the second (update_grasps; grasps_idle asks whether the first can happen)
 _JAW_CLOSES, _JAW_OPENS = 0.3, 0.5
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)  # an int: numpy compares with a pybind enum 20x slower
+
+
+def _equality_rows(m) -> list[int] | None:
+    """Constraint rows of each equality while active (connect 3, weld 6, joint and tendon 1), or None if the model
+    has an equality whose row count varies (a flex): then :meth:`Simulator.equality_forces` searches the rows."""
+    per_type = {int(mujoco.mjtEq.mjEQ_CONNECT): 3, int(mujoco.mjtEq.mjEQ_WELD): 6}
+    per_type |= {int(mujoco.mjtEq.mjEQ_JOINT): 1, int(mujoco.mjtEq.mjEQ_TENDON): 1}
+    rows = [per_type.get(int(t)) for t in m.eq_type]
+    return None if None in rows else rows
 
 
 class Simulator:
@@ -91,6 +101,7 @@ class Simulator:
         self.static_warps = np.array([warps.is_static(cfg.warp, k) for k in range(self.n_warps)])
         self._static_warp_ids = np.flatnonzero(self.static_warps).tolist()
         self._pin_rows = self._pin_rows_lead(m)
+        self._eq_rows = _equality_rows(m)
         self.grasps = {}
         for eqname, _, _ in GRASPS:
             site, jaw, end = _GRASP_SITES[eqname]
@@ -317,10 +328,31 @@ class Simulator:
         if hold <= 0.0 or self.data.nefc == 0:
             return
         ga = self._views.eq_active
-        force = self.equality_forces()
-        for eq in self._handler_eqs:
-            if ga[eq] and force[eq] > hold:
+        force = self._handler_forces() if self._eq_rows is not None else self.equality_forces()[self._handler_eqs]
+        for eq, f in zip(self._handler_eqs, force, strict=True):
+            if ga[eq] and f > hold:
                 ga[eq] = 0
+
+    def _handler_forces(self) -> list[float]:
+        """The handlers' :meth:`equality_forces` (the same numbers), read from the row layout instead of searched.
+
+        MuJoCo lays out the equality rows first, in equality order, each active equality with its fixed row count
+        (:func:`_equality_rows`), so an equality's rows start after those of the active ones before it. Once per
+        env step while a handler holds the yarn (the search builds three arrays; this reads a few numbers).
+        """
+        on = self._views.eq_active.tolist()
+        rows, f = self._eq_rows, self.data.efc_force
+        start = [0]
+        for k in range(len(rows) - 1):
+            start.append(start[-1] + rows[k] * on[k])
+        out = []
+        for eq in self._handler_eqs:
+            if not on[eq]:
+                out.append(0.0)
+                continue
+            a = start[eq]
+            out.append(math.sqrt(sum(x * x for x in f[a : a + rows[eq]].tolist())))
+        return out
 
     def grasps_idle(self) -> bool:
         """No grasp or handler on and every jaw open past where a grasp could close: :meth:`update_grasps` then
@@ -387,7 +419,7 @@ class Simulator:
         rows = self._pin_rows
         if rows is not None and self.data.nefc >= rows:  # the pins' rows lead efc, 3 per pin (see _pin_rows_lead)
             f = self.data.efc_force[:rows].reshape(-1, 3)
-            return np.sqrt((f * f).sum(axis=1))
+            return np.sqrt(np.add.reduce(f * f, axis=1))  # (ndarray.sum without its Python wrapper)
         out = self.equality_forces()[self.pin_eqs]
         for k in self._static_warp_ids:
             pt = self.pose.warp_tension
