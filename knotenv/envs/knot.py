@@ -339,6 +339,7 @@ class KnotEnv(gym.Env):
             "warps": warps,
             "tensions": tensions,
             "max_tension": max(tensions),
+            "flags": flags,
             "grasps": s.grasp_active(flags),
             "held": s.held(flags),  # any grasp or handler on
             "time": s.time,  # sim time, s
@@ -469,20 +470,18 @@ class KnotEnv(gym.Env):
         qd = s.joint_velocities()
         qd /= span
         qd /= 10.0
-        yarn = self._snap["yarn"]
-        idx = _keypoints(len(yarn), t.yarn_keypoints)
-        w = self._snap["warps"]
-        tl, tr = s.target_warps
-        widx = _keypoints(w.shape[1], t.warp_keypoints)
-        g = self._snap["grasps"]
-        points = np.concatenate((yarn[idx], w[tl, widx], w[tr, widx]))  # yarn, left, right keypoints: one pass
+        snap = self._snap
+        yarn, w = snap["yarn"], snap["warps"]
+        idx, widx = _obs_indices(len(yarn), w.shape[1], s.target_warps, t.yarn_keypoints, t.warp_keypoints)
+        points = np.concatenate((yarn[idx], w[widx]))  # yarn, then left and right warp keypoints (one gather)
         points -= site
         points *= 1e3
+        flags = snap["flags"]  # the grasps first, in GRASPS order: the grip_state fields
         parts = [
             q,
             qd,
             points.ravel(),
-            np.array([*(g[name] for name in _GRASP_NAMES), *self._knot.wraps, s.time / t.time_limit], dtype=float),
+            np.array([*flags[:_N_GRASPS], *self._knot.wraps, s.time / t.time_limit], dtype=float),
         ]  # grip states, wraps and time in one array
         if t.learning_obs:
             parts += [
@@ -530,7 +529,7 @@ class KnotEnv(gym.Env):
         return {
             "knot_class": k.knot_class,
             "word": list(k.word),
-            "wraps": tuple(float(w) for w in k.wraps),
+            "wraps": tuple(map(float, k.wraps)),
             "tails_between": bool(k.tails_between),
             "knot_holds": holds,
             "knot_height": float(k.height),
@@ -561,12 +560,21 @@ class KnotEnv(gym.Env):
             self._renderer = None
 
 
-_GRASP_NAMES = tuple(name for name, *_ in GRASPS)  # the grip_state fields, in observation order
+_N_GRASPS = len(GRASPS)  # the grip_state fields
+
+
+def _keypoints(n: int, k: int) -> np.ndarray:
+    """Indices of ``k`` evenly spread points of ``n`` (the observation's keypoints)."""
+    return np.linspace(0, n - 1, k).round().astype(int)
 
 
 @functools.cache
-def _keypoints(n: int, k: int) -> np.ndarray:
-    """Indices of ``k`` evenly spread points of ``n`` (the observation's keypoints; built once per size)."""
-    idx = np.linspace(0, n - 1, k).round().astype(int)
-    idx.flags.writeable = False
-    return idx
+def _obs_indices(n_yarn: int, n_warp: int, targets: tuple[int, int], k_yarn: int, k_warp: int):
+    """The observation's keypoints: yarn point indices, and (warp, point) indices of the left then the right
+    target warp's keypoints (one fancy index of the (W, M, 3) warps); built once per layout."""
+    idx, widx = _keypoints(n_yarn, k_yarn), _keypoints(n_warp, k_warp)
+    rows = np.repeat(np.asarray(targets), len(widx))
+    out = idx, (rows, np.tile(widx, 2))
+    for a in (idx, *out[1]):
+        a.flags.writeable = False
+    return out
