@@ -254,9 +254,9 @@ class KnotEnv(gym.Env):
             self._failure = "unstable"
         else:
             self._capture()
-            grasps = self._snap["grasps"]
+            flags = self._snap["flags"]
             self._refresh_knot(full=not self._snap["held"])
-            if self._first_grasp is None and (grasps["grasp_l"] or grasps["grasp_r"]):
+            if self._first_grasp is None and (flags[_GRASP_L] or flags[_GRASP_R]):
                 self._first_grasp = self._snap["time"]
             self._failure = self._check_failure()
             if self._failure:
@@ -339,8 +339,7 @@ class KnotEnv(gym.Env):
             "warps": warps,
             "tensions": tensions,
             "max_tension": max(tensions),
-            "flags": flags,
-            "grasps": s.grasp_active(flags),
+            "flags": flags,  # Simulator.eq_flags: the grasps in GRASPS order, then the handlers
             "held": s.held(flags),  # any grasp or handler on
             "time": s.time,  # sim time, s
         }
@@ -561,6 +560,7 @@ class KnotEnv(gym.Env):
 
 
 _N_GRASPS = len(GRASPS)  # the grip_state fields
+_GRASP_L, _GRASP_R = (next(i for i, (name, *_) in enumerate(GRASPS) if name == g) for g in ("grasp_l", "grasp_r"))
 
 
 def _keypoints(n: int, k: int) -> np.ndarray:
