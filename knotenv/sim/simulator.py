@@ -100,8 +100,8 @@ class Simulator:
         self.pin_eqs = np.array([name(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(self.n_warps)])
         self.static_warps = np.array([warps.is_static(cfg.warp, k) for k in range(self.n_warps)])
         self._static_warp_ids = np.flatnonzero(self.static_warps).tolist()
-        self._pin_rows = self._pin_rows_lead(m)
         self._eq_rows = _equality_rows(m)
+        self._pin_rows = self._pin_rows_lead()
         self.grasps = {}
         for eqname, _, _ in GRASPS:
             site, jaw, end = _GRASP_SITES[eqname]
@@ -426,18 +426,17 @@ class Simulator:
             out[k] = self.cfg.warp.tension if pt is None else float(pt[k])
         return out
 
-    def _pin_rows_lead(self, m) -> int | None:
+    def _pin_rows_lead(self) -> int | None:
         """3 × warps if the warps' top pins are equalities 0, 1, ... (connects, never switched off), else None.
 
-        MuJoCo lays out the constraint rows equalities first, in equality order, 3 per connect, so the pins'
-        forces are then the first rows of ``efc_force``: :meth:`warp_tensions` reads them without the search
+        MuJoCo lays out the constraint rows equalities first, in equality order (:func:`_equality_rows`), so the
+        pins' forces are then the first rows of ``efc_force``: :meth:`warp_tensions` reads them without the search
         :meth:`equality_forces` does (every env step; tested against it).
         """
-        p = len(self.pin_eqs)
-        connect = int(mujoco.mjtEq.mjEQ_CONNECT)
-        if self._static_warp_ids or not np.array_equal(self.pin_eqs, np.arange(p)):
+        p, rows = len(self.pin_eqs), self._eq_rows
+        if rows is None or self._static_warp_ids or not np.array_equal(self.pin_eqs, np.arange(p)):
             return None
-        return 3 * p if all(int(m.eq_type[e]) == connect for e in range(p)) else None
+        return 3 * p if all(r == 3 for r in rows[:p]) else None  # (3 rows: a connect)
 
     def equality_forces(self) -> np.ndarray:
         """(neq,) magnitude of each equality constraint's force in the last step, N (0 when inactive).
