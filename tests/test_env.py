@@ -135,7 +135,7 @@ def test_render_rgb_array_headless():
 
 
 def test_observation_layout_follows_the_actuator_and_grasp_lists(env):
-    from knotenv.envs.knot import make_layout
+    from knotenv.envs.observation import make_layout
     from knotenv.sim.scene import GRASPS
 
     u = env.unwrapped
