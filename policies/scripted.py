@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from knotenv.envs.knot import knot_task
+from knotenv.sim.fast import clip, interp
 
 OPEN, CLOSE = "open", "close"
 
@@ -71,6 +72,14 @@ class ScriptedKnotPolicy:
         self.cfg = self.env.cfg
         self._mem: dict[int, _Memory] = {}
         self.phases = self.plan()
+        self._acts_src, self._acts = None, {}
+
+    def _by_name(self) -> dict:
+        """The env's actuators by name, rebuilt only when the env's actuator tuple changes (a rebuilt scene)."""
+        acts = self.env.actuators
+        if self._acts_src is not acts:
+            self._acts_src, self._acts = acts, {a.name: a for a in acts}
+        return self._acts
 
     # ------------------------------------------------------------------ geometry helpers
     def inward_rotation(self, x_from_axis: float) -> float:
@@ -181,14 +190,14 @@ class ScriptedKnotPolicy:
 
     # ------------------------------------------------------------------ internals
     def _events(self, f: dict) -> dict[str, bool]:
-        g = f["grip_state"]
+        g = np.asarray(f["grip_state"]).tolist()  # Python bools: cheaper to combine than numpy's
         return {
-            "fingers_hold": bool(g[0] and g[1]),
-            "pile_holds": bool(g[2] and g[3]),
-            "pile_holds_any": bool(g[2] or g[3]),
-            "fingers_free": bool(not g[0] and not g[1]),
-            "all_free": bool(not g.any()),
-            "both_wrapped": bool(np.all(np.asarray(f["wraps"]) >= self.WRAPPED)),
+            "fingers_hold": g[0] and g[1],
+            "pile_holds": g[2] and g[3],
+            "pile_holds_any": g[2] or g[3],
+            "fingers_free": not g[0] and not g[1],
+            "all_free": not any(g),
+            "both_wrapped": all(w >= self.WRAPPED for w in np.asarray(f["wraps"]).tolist()),
         }
 
     WRAPPED = 0.6  # turns: an end counts as wrapped round its warp (a full wrap before tails_out is ~0.8-0.9)
@@ -198,8 +207,8 @@ class ScriptedKnotPolicy:
         z = self.env.knot_site[2]
         wl = f["warp_left"]
         wr = f["warp_right"]
-        xl = np.interp(z, wl[:, 2], wl[:, 0])
-        xr = np.interp(z, wr[:, 2], wr[:, 0])
+        xl = interp(z, wl[:, 2], wl[:, 0])
+        xr = interp(z, wr[:, 2], wr[:, 0])
         t["arm_x"] = 0.5 * (xl + xr)  # centre the weaver on the actual pair
         pitch = float(abs(xr - xl))  # the local pitch, seen from the target pair
         if phase.back_to_grasp_z:
@@ -209,13 +218,13 @@ class ScriptedKnotPolicy:
                 t[name] = self.inward_rotation(self.cfg.weaver.finger_axis_x - pitch)
         if phase.spread_to_legs:
             room = self.SPREAD_GAIN * (pitch - 2.0 * self.cfg.warp.radius - 2.0 * self.cfg.yarn.radius)
-            t["spreader_open"] = float(np.clip(room, 0.3e-3, targets["spreader_open"]))
+            t["spreader_open"] = float(clip(room, 0.3e-3, targets["spreader_open"]))
         if phase.comb_to_knot_top:
             top = self._knot_top(f)
             if top is not None:
                 c = self.cfg
                 comb = top + 0.7e-3 - (c.fell.z_top + c.weaver.knot_height + c.weaver.pusher_z)
-                t["arm_z"] = float(np.clip(comb, targets["arm_z"], 0.0))
+                t["arm_z"] = float(clip(comb, targets["arm_z"], 0.0))
         site_z = self.env.knot_site[2]
         if phase.reach_for_ends:
             ends = f["yarn_keypoints"][[0, -1]]
@@ -225,7 +234,7 @@ class ScriptedKnotPolicy:
             t["arm_z"] = float(collar[2] - site_z - self.tip_height(phase.tips_under_collar) - self.TAILS_UNDER)
         if phase.track_knot_y:
             # the tightened knot drags the warps forward: keep the comb over where the knot is
-            t["arm_y"] = float(np.clip(0.5 * (wl[:, 1].min() + wr[:, 1].min()), -1.5e-3, 1.5e-3))
+            t["arm_y"] = float(clip(0.5 * (np.minimum.reduce(wl[:, 1]) + np.minimum.reduce(wr[:, 1])), -1.5e-3, 1.5e-3))
         if phase.reach_for_tails:
             ends = f["yarn_keypoints"][[0, -1]]
             arm_y = targets.get("arm_y", 0.0)
@@ -238,15 +247,15 @@ class ScriptedKnotPolicy:
         y = f["yarn_keypoints"]
         near = np.zeros(len(y), dtype=bool)
         for w in (f["warp_left"], f["warp_right"]):
-            wx = np.interp(y[:, 2], w[:, 2], w[:, 0])
-            wy = np.interp(y[:, 2], w[:, 2], w[:, 1])
+            wx = interp(y[:, 2], w[:, 2], w[:, 0])
+            wy = interp(y[:, 2], w[:, 2], w[:, 1])
             near |= np.hypot(y[:, 0] - wx, y[:, 1] - wy) < 3e-3
         return float(y[near, 2].max()) if near.any() else None
 
     def _act(self, obs: np.ndarray, i: int, episode_start: bool) -> np.ndarray:
         env = self.env
         f = env.decode_obs(obs)
-        now = float(np.ravel(f["time"])[0])
+        now = float(f["time"].ravel()[0])
         m = self._mem.get(i)
         if m is None or episode_start or now < m.last_time - 1e-9 or now == 0.0:
             m = _Memory()
@@ -290,7 +299,7 @@ class ScriptedKnotPolicy:
         return env.ctrl_to_action(ctrl).astype(np.float32)
 
     def _resolve(self, targets: dict, start: dict) -> dict:
-        acts = {a.name: a for a in self.env.actuators}
+        acts = self._by_name()
         out = {}
         for k, v in targets.items():
             if v == OPEN:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from knotenv.sim.fast import clip
+
 GRIP, SLIDE, HINGE = "grip", "slide", "hinge"
 UNITS = {GRIP: "m", SLIDE: "m", HINGE: "rad"}
 GRIPS = ("finger_grip", "pile_grip")  # jaw drives: action +1 closes (the jaw's low end)
@@ -52,13 +54,13 @@ def describe(model: mujoco.MjModel, names: tuple[str, ...], prefix: str) -> tupl
 
 def to_action(acts: tuple[Actuator, ...], targets: np.ndarray) -> np.ndarray:
     """SI targets → normalized actions in [-1, 1] (grips: +1 closes)."""
-    lo, hi, sign, _ = _arrays(acts)
-    return np.clip(sign * (2.0 * (np.asarray(targets) - lo) / (hi - lo) - 1.0), -1.0, 1.0)
+    lo, sign, _, span = _arrays(acts)
+    return clip(sign * (2.0 * (np.asarray(targets) - lo) / span - 1.0), -1.0, 1.0)
 
 
 def from_action(acts: tuple[Actuator, ...], action: np.ndarray) -> np.ndarray:
     """Normalized actions in [-1, 1] → SI targets (grips: +1 closes)."""
-    lo, _, sign, half_span = _arrays(acts)
+    lo, sign, half_span, _ = _arrays(acts)
     return lo + (sign * np.asarray(action, dtype=np.float64) + 1.0) * half_span  # (x 0.5 is exact: the same bits)
 
 
@@ -66,7 +68,7 @@ _ARRAYS: dict[int, tuple] = {}  # id(list) -> (list, arrays): the list is kept, 
 
 
 def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Low, high and sign arrays of a drive list (built once per list: the env maps an action every step).
+    """:func:`_build_arrays` of a drive list (built once per list: the env maps an action every step).
 
     Looked up by identity: a ``functools.cache`` hashed all 12 frozen drives on every call (4 µs per action).
     """
@@ -81,11 +83,12 @@ def _arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def _build_arrays(acts: tuple[Actuator, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Low, high, sign (-1 where +1 closes at the low end) and half the range of each drive."""
+    """Low end, sign (-1 where +1 closes at the low end), half the range and the range of each drive."""
     lo = np.array([a.low for a in acts])
     hi = np.array([a.high for a in acts])
     sign = np.array([-1.0 if a.closes_at_low else 1.0 for a in acts])
-    half_span = 0.5 * (hi - lo)
-    for x in (lo, hi, sign, half_span):
+    span = hi - lo
+    half_span = 0.5 * span  # (the same bits as 0.5 * (hi - lo))
+    for x in (lo, sign, half_span, span):
         x.flags.writeable = False
-    return lo, hi, sign, half_span
+    return lo, sign, half_span, span
