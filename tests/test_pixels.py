@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -179,6 +180,24 @@ def test_the_lean_rgb_render_is_the_renderers_image(gl):
         assert r.render_rgb() is not img  # a new array per frame: the observations already returned keep theirs
 
 
+def test_the_render_passes_set_off_change_no_pixel(gl, monkeypatch):
+    """Haze and the reflection pass draw nothing in this scene: set off (issue #16's per-frame budget), every
+    camera's image is the same, bit for bit, as with the passes on (MuJoCo's setting)."""
+    from knotenv.envs import pixels as px
+
+    cams = {"cameras": ["closeup", "side", "top"]}
+    haze = int(mujoco.mjtRndFlag.mjRND_HAZE)
+    lean = make(randomize=1, pixels=cams)
+    a = rollout(lean, seed=4, steps=40)  # (first: every reset at level 1 builds a new renderer)
+    assert lean.unwrapped.pixel_obs._renderer.scene.flags[haze] == 0
+    monkeypatch.setattr(px, "PASSES_OFF", ("mjRND_SKYBOX",))
+    full = make(randomize=1, pixels=cams)
+    b = rollout(full, seed=4, steps=40)
+    assert full.unwrapped.pixel_obs._renderer.scene.flags[haze] == 1  # MuJoCo's setting: the pass runs
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x["pixels"], y["pixels"])
+
+
 def test_image_follows_the_yarn(gl):
     env = make("state+pixels", pixels={"cameras": ["closeup", "side"]})
     obs = rollout(env, seed=0, steps=20)
@@ -203,6 +222,19 @@ def test_mesh_stacks_sets_the_capsule_caps(gl):
         env.close()
     assert not np.array_equal(images[0], images[1])
     assert np.abs(images[0] - images[1]).mean() < 2.0  # the caps only: the scene looks the same
+
+
+def test_box_quads_sets_the_box_faces(gl):
+    """``box_quads`` reaches the renderer: the box faces are lit per vertex, so MuJoCo's 4 x 4 quads give a
+    different image from the top (the lit fell) than one quad per face, and the model's own setting is kept."""
+    images = []
+    for quads in (1, 4):
+        env = make("pixels", pixels={"cameras": ["top"], "box_quads": quads})
+        env.reset(seed=0)
+        images.append(env.unwrapped.pixel_obs.render_frame().astype(int))
+        assert env.unwrapped.sim.model.vis.quality.numquads == 4  # set only while the GL context is made
+        env.close()
+    assert (np.abs(images[0] - images[1]).max(axis=-1) > 8).mean() > 0.01
 
 
 def test_frame_stack_holds_the_last_frames(gl):

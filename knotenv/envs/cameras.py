@@ -77,6 +77,13 @@ class PixelsConfig:
     mesh_stacks: int = F(
         2, 2, 32, "stacks of the capsules' end caps (4, slices // 2, cost ~1.4x the render; 0.2 % of pixels differ)"
     )
+    box_quads: int = F(
+        2,
+        1,
+        16,
+        "quads along each edge of a built-in box face (MuJoCo: 4; lit per vertex). 2: the close-up and side images "
+        "the same to <= 0.03 % of pixels by > 8 levels, the top view 4 % (the lit fell top); 17 % less render",
+    )
     randomize_appearance: bool = F(True, doc="at randomize >= 1: colours, lighting, camera jitter")
     closeup: CameraConfig = field(default_factory=_closeup)
     side: CameraConfig = field(default_factory=_side)

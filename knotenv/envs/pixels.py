@@ -31,6 +31,11 @@ from knotenv.envs.cameras import PixelsConfig, make_pixels_config
 from knotenv.envs.headless_gl import PixelsUnavailableError, ensure_backend, make_renderer
 
 OBS_MODES = ("state", "pixels", "state+pixels")
+# Render passes that draw nothing in this scene, set off: the same pixels for less software GL (tested against
+# MuJoCo's settings over an episode, every camera; issue #16's 30 % budget). The skybox: the cameras look at the
+# warps, never the sky. Haze (MuJoCo's fade of infinite planes into the sky) and the reflection pass (for
+# reflective materials): the scene has neither, yet the two passes cost about 4 % of an 84 x 84 frame (session 21).
+PASSES_OFF = ("mjRND_SKYBOX", "mjRND_HAZE", "mjRND_REFLECTION")
 
 
 def check_obs_mode(obs_mode: str, pixels) -> None:
@@ -104,15 +109,16 @@ class PixelObservations:
         m, c = self.model, self.cfg
         h, w = c.resolution
         q, g = m.vis.quality, m.vis.global_
-        saved = (q.offsamples, q.numslices, q.numstacks, g.offwidth, g.offheight)
-        q.offsamples, q.numslices, q.numstacks = c.multisample, c.mesh_slices, c.mesh_stacks
+        saved = (q.offsamples, q.numslices, q.numstacks, q.numquads, g.offwidth, g.offheight)
+        q.offsamples, q.numslices, q.numstacks, q.numquads = c.multisample, c.mesh_slices, c.mesh_stacks, c.box_quads
         g.offwidth, g.offheight = w, h
         try:
             # a scene buffer for this model's geoms, not MuJoCo's 10 000 (48 ms to allocate, on every reset at L>=1)
             self._renderer = make_renderer(m, h, w, max_geom=max(1000, 10 * m.ngeom))
         finally:
-            q.offsamples, q.numslices, q.numstacks, g.offwidth, g.offheight = saved
+            q.offsamples, q.numslices, q.numstacks, q.numquads, g.offwidth, g.offheight = saved
         self._look = app.ModelLook(m)
+        self._passes_off = [int(getattr(mujoco.mjtRndFlag, f)) for f in PASSES_OFF]
         self._mjcams = [mujoco.MjvCamera() for _ in self.cams]
         for cam in self._mjcams:
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -170,8 +176,9 @@ class PixelObservations:
                 cam.distance = cfg.distance * (1.0 if a.cam_dscale is None else a.cam_dscale[i])
                 vis.fovy = cfg.fovy  # a free camera's field of view is the model's global one
                 r.update_scene(self.env.sim.data, camera=cam)
-                r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.cfg.shadows
-                r.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+                flags = r.scene.flags
+                flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.cfg.shadows
+                flags[self._passes_off] = False
                 out.append(r.render_rgb())
         finally:
             vis.fovy = fovy0
