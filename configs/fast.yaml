@@ -12,8 +12,8 @@ env:
     target_segments: 2
     neighbour_segments: 1
   sim:
-    timestep: 9.090909090909091e-4  # 1/1100 s
-    frame_skip: 11
+    timestep: 1.0e-3
+    frame_skip: 10
     tolerance: 3.0e-5
   weaver:
-    coupling_solref: 1.8181818181818182e-3  # 2 x the step
+    coupling_solref: 2.0e-3  # 2 x the step

@@ -413,9 +413,11 @@ FAST_OVERRIDES: dict[str, Any] = {
     # per sim-s than 0.625 ms (0.909: 1.25x, 1 ms: 1.24x), soaking 0/200 unstable at levels 0-2 (docs/speed-levers.md)
     # (session 17, on the graded yarn and the dense Jacobian: 0.909 ms 1.09x less CPU per sim-s than 0.833 ms, L1
     # 198/200 as at 0.833 ms, L2 93/100 (94), L0 20/20, soak 0/600; 1 ms 1.19x but 96/100 with one unstable)
-    "sim.timestep": 1 / 1100,
-    "sim.frame_skip": 11,  # the same 10 ms control period as standard (1/3000 s x 30)
-    "weaver.coupling_solref": 1 / 550,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
+    # (session 21, on session 18's fast model: 1 ms 1.09x less CPU per sim-s than 0.909 ms, interleaved, seeds
+    # 10000-10003, all tie; L1 198/200 (0.909 ms: 197/200), L2 96/100 (96/100), L0 20/20, soak 0/600 unstable)
+    "sim.timestep": 1e-3,
+    "sim.frame_skip": 10,  # the same 10 ms control period as standard (1/3000 s x 30)
+    "weaver.coupling_solref": 2e-3,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
     # (the solver caps sim.iterations / sim.ls_iterations = 100 / 50, now both fidelities' defaults, came from
     # here: at 0.4 ms with 30 / 20, uniform random delta actions left 1, 3 and 5 of 200 episodes unstable at levels
     # 0-2; with 100 / 50 none)
