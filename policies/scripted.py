@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from knotenv.envs.knot import knot_task
-from knotenv.sim.fast import clip, interp
+from knotenv.knots.topology import interp
+from knotenv.sim.fast import clip
 
 OPEN, CLOSE = "open", "close"
 

@@ -12,7 +12,7 @@ import numpy as np
 import knotenv  # noqa: F401
 from knotenv.knots import topology
 from knotenv.knots.state import knot_wraps, with_wraps
-from knotenv.sim.fast import clip, interp
+from knotenv.sim.fast import clip
 from policies.scripted import SymmetricKnotPolicy
 
 
@@ -31,10 +31,10 @@ def test_interp_is_np_interp():
         xp = np.sort(rng.normal(0, 1, rng.integers(2, 8)))
         fp = rng.normal(0, 1, xp.size)
         x = np.concatenate([rng.normal(0, 2, 30), xp, [np.nan]])  # beyond both ends, on the knots, NaN
-        assert np.array_equal(interp(x, xp, fp), np.interp(x, xp, fp), equal_nan=True)
+        assert np.array_equal(topology.interp(x, xp, fp), np.interp(x, xp, fp), equal_nan=True)
     strided = rng.normal(0, 1, (5, 3))  # a column of points, as the warps are read
     assert np.array_equal(
-        interp(x, np.sort(strided[:, 2]), strided[:, 0]),
+        topology.interp(x, np.sort(strided[:, 2]), strided[:, 0]),
         np.interp(x, np.sort(strided[:, 2]), strided[:, 0]),
         equal_nan=True,
     )

@@ -9,7 +9,6 @@ import numpy as np
 
 from knotenv.knots import topology
 from knotenv.knots.classify import analyze
-from knotenv.sim.fast import interp
 
 
 @dataclass(frozen=True)
@@ -70,7 +69,7 @@ def knot_wraps(yarn: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[f
         return topology.winding_pair(
             yarn, topology.sample_warps(yarn, topology.warp_line(left), topology.warp_line(right))
         )
-    z = yarn[:, 2]
+    z, interp = yarn[:, 2], topology.interp
     dx = np.array((interp(z, lz, left[:, 0]), interp(z, rz, right[:, 0])))  # (2, N): both warps' rows at once
     dy = np.array((interp(z, lz, left[:, 1]), interp(z, rz, right[:, 1])))
     np.subtract(yarn[:, 0], dx, out=dx)

@@ -49,7 +49,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from knotenv.sim.fast import interp
+try:  # the compiled function np.interp calls for real data, after its Python-level checks
+    from numpy._core.multiarray import interp as _compiled_interp
+except ImportError:  # numpy < 2
+    from numpy.core.multiarray import interp as _compiled_interp
+
+
+def interp(x, xp, fp) -> np.ndarray:
+    """``np.interp(x, xp, fp)`` for real ``fp`` without its Python wrapper: the same compiled call, the same bits
+    (a knot observation samples the warps a dozen times, and the env's wraps four times every step)."""
+    return _compiled_interp(x, xp, fp, None, None)
+
 
 RIGHTWARD, LEFTWARD = "→", "←"
 _FLIP = {RIGHTWARD: LEFTWARD, LEFTWARD: RIGHTWARD}
