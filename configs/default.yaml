@@ -1,10 +1,10 @@
 # The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
 # 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
 # policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured with idle cores, MuJoCo 4.1.0 (docs/training.md): session 20,
-# 2 min 39 s, of which training 2 min 9 s at 634.4 env steps/s (each sub-env plays its rollout columns and
-# evaluation episodes in its worker) and the final evaluation 22 s; session 19, the same trajectories on a slow
-# phase of the VM: 3 min 34 s at 516.2; session 18: 2 min 58 s at 668.3. Expect more on busy shared cores.
+# during training by a nice-19 process). Measured with idle cores, MuJoCo 4.1.0 (docs/training.md): session 21
+# (fast at 1 ms), 2 min 7 s, of which training 1 min 36 s at 855.3 env steps/s (each sub-env plays its rollout
+# columns and evaluation episodes in its worker) and the final evaluation 21 s; session 20 (0.909 ms): 2 min 39 s
+# at 634.4; session 19, on a slow phase of the VM: 3 min 34 s at 516.2. Expect more on busy shared cores.
 #   python train.py --config configs/default.yaml
 # Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
 # config.yaml lists them all.
