@@ -3,7 +3,7 @@
 # fidelity, e.g. for a quick look without the slow standard-fidelity evaluation:
 #   python train.py --config configs/default.yaml --config configs/fast.yaml
 # It is also a plain env config: gym.make(..., config="configs/fast.yaml") or
-#   python -m knotenv.evaluate --config configs/fast.yaml ...
+#   python -m knotenv.cli.evaluate --config configs/fast.yaml ...
 # (tests/test_train.py checks it stays equal to fidelity="fast").
 env:
   yarn:

@@ -1,7 +1,7 @@
 # Loom-cycle overrides for knotenv/LoomCycle-v0 (docs/loom.md).
 # The defaults and their allowed ranges live in knotenv/loom/config.py (LoomConfig);
 # this file only overrides them. Use it with
-#   python -m knotenv.weave --loom-config configs/loom.yaml
+#   python -m knotenv.cli.weave --loom-config configs/loom.yaml
 #   gym.make("knotenv/LoomCycle-v0", loom_config="configs/loom.yaml")
 # The thesis choices, spelled out (they equal the defaults):
 pattern:

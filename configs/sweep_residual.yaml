@@ -1,8 +1,8 @@
 # Ray Tune search over the residual PPO config at randomize=2 (docs/scaling.md):
-#   python -m knotenv.sweep --config configs/sweep_residual.yaml
+#   python -m knotenv.cli.sweep --config configs/sweep_residual.yaml
 # Short by design (4 trials x 4,096 steps, 10 fast final-eval episodes each, about 3-5 min on 2 cores);
 # for a real search raise sweep.trials, train.total_timesteps and final_eval.episodes, e.g.
-#   python -m knotenv.sweep --config configs/sweep_residual.yaml sweep.trials=32 train.total_timesteps=200000
+#   python -m knotenv.cli.sweep --config configs/sweep_residual.yaml sweep.trials=32 train.total_timesteps=200000
 sweep:
   name: sweep_residual
   base: [configs/ppo_residual.yaml]   # the trials start from this training config

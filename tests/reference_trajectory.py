@@ -27,7 +27,7 @@ CASES = {
 
 
 def record(case: str) -> dict[str, np.ndarray]:
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     env_id, level, seed, policy_name, steps = CASES[case]
     env = gym.make(env_id, fidelity="fast", randomize=level)

@@ -10,9 +10,9 @@ from knotenv.config import ConfigError
 from knotenv.envs.actions import DeltaFromAbsolute, speeds
 from knotenv.envs.knot import knot_task
 from knotenv.eval.episode import run_episode
+from knotenv.policies.loading import load_policy
 from knotenv.sim.actuators import from_action
 from knotenv.sim.scene import GRASPS
-from policies.loading import load_policy
 
 ENV = "knotenv/SymmetricKnot-v0"
 

@@ -9,9 +9,9 @@ from knotenv.eval.episode import run_episode
 from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.topology import parse_word, reverse_word
+from knotenv.policies.loading import builtin_names, load_policy
+from knotenv.policies.scripted import CLOSE, Phase, ScriptedKnotPolicy
 from knotenv.training.config import resolve
-from policies.loading import builtin_names, load_policy
-from policies.scripted import CLOSE, Phase, ScriptedKnotPolicy
 
 
 class HitchPlan(ScriptedKnotPolicy):

@@ -10,8 +10,8 @@ import pytest
 import knotenv  # noqa: F401
 from knotenv.config import make_config
 from knotenv.envs.weaver_clear import move_weaver_clear
+from knotenv.policies.loading import load_policy
 from knotenv.sim.simulator import Simulator
-from policies.loading import load_policy
 from tests.test_pulltest import _pull, _settled_knot
 
 

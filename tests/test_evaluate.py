@@ -21,7 +21,7 @@ from rich.console import Console
 import knotenv.eval.harness as ev
 from knotenv.eval.episode import run_episode
 from knotenv.eval.stats import summarize, wilson_interval
-from policies.loading import builtin_names, load_policy
+from knotenv.policies.loading import builtin_names, load_policy
 from tests.knot_poses import LOOSE_16
 
 ENV = "knotenv/SymmetricKnot-v0"
@@ -195,7 +195,7 @@ def test_side_by_side_report_json_and_table(tmp_path):
     for figs in data["policies"].values():
         assert set(REQUIRED) <= set(figs)
         assert figs["episodes"] == 1
-    assert data["command"].startswith("python -m knotenv.evaluate")
+    assert data["command"].startswith("python -m knotenv.cli.evaluate")
     assert "--policy random --policy scripted-symmetric" in data["command"]
     assert "task.time_limit=0.5" in data["command"]
     assert {"cpu_model", "cpu_count", "python", "versions"} <= set(data["machine"])
@@ -396,7 +396,7 @@ def sb3_env():
 
 
 def _spaces_env(env):
-    from policies.loading import _SpacesEnv
+    from knotenv.policies.loading import _SpacesEnv
 
     return _SpacesEnv(env.observation_space, env.action_space)
 
@@ -405,7 +405,7 @@ def test_load_ppo_with_vecnormalize_and_residual(tmp_path, sb3_env):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from policies.scripted import SymmetricKnotPolicy
+    from knotenv.policies.scripted import SymmetricKnotPolicy
 
     env = sb3_env
     model = PPO("MlpPolicy", _spaces_env(env), n_steps=8, batch_size=8, seed=0, device="cpu")

@@ -12,8 +12,8 @@ import numpy as np
 import knotenv  # noqa: F401
 from knotenv.knots import topology
 from knotenv.knots.state import knot_wraps, with_wraps
+from knotenv.policies.scripted import SymmetricKnotPolicy
 from knotenv.sim.fast import clip
-from policies.scripted import SymmetricKnotPolicy
 
 
 def test_clip_is_np_clip():

@@ -13,7 +13,7 @@ import pytest
 
 import knotenv  # noqa: F401
 from knotenv.config import ConfigError, make_config
-from policies.loading import scripted_policy
+from knotenv.policies.loading import scripted_policy
 
 
 def _episode(k: int):

@@ -9,7 +9,7 @@ ROOT = Path(__file__).parents[1]
 # layer -> packages/modules it must never import
 FORBIDDEN = {
     # the pull test steps the simulator, so knots/ sits on sim/; catalog and topology are pure (config uses them)
-    "knotenv/knots/catalog.py": ("knotenv.sim", "knotenv.envs", "knotenv.config", "policies"),
+    "knotenv/knots/catalog.py": ("knotenv.sim", "knotenv.envs", "knotenv.config", "knotenv.policies"),
     "knotenv/knots/topology.py": ("knotenv.",),
     "knotenv/knots": (
         "knotenv.envs",
@@ -18,14 +18,35 @@ FORBIDDEN = {
         "knotenv.training",
         "knotenv.viz",
         "knotenv.loom",
-        "policies",
+        "knotenv.policies",
     ),
-    "knotenv/sim": ("knotenv.envs", "knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz", "policies"),
-    "knotenv/config.py": ("knotenv.sim", "knotenv.envs", "knotenv.eval", "knotenv.training", "knotenv.viz", "policies"),
+    "knotenv/sim": (
+        "knotenv.envs",
+        "knotenv.eval",
+        "knotenv.bench",
+        "knotenv.training",
+        "knotenv.viz",
+        "knotenv.policies",
+    ),
+    "knotenv/config.py": (
+        "knotenv.sim",
+        "knotenv.envs",
+        "knotenv.eval",
+        "knotenv.training",
+        "knotenv.viz",
+        "knotenv.policies",
+    ),
     "knotenv/configtree.py": ("knotenv.",),
-    "knotenv/envs": ("knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz", "policies"),
-    "knotenv/loom": ("knotenv.envs", "knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz", "policies"),
-    "policies": ("knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz"),
+    "knotenv/envs": ("knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz", "knotenv.policies"),
+    "knotenv/loom": (
+        "knotenv.envs",
+        "knotenv.eval",
+        "knotenv.bench",
+        "knotenv.training",
+        "knotenv.viz",
+        "knotenv.policies",
+    ),
+    "knotenv/policies": ("knotenv.eval", "knotenv.bench", "knotenv.training", "knotenv.viz"),
     "knotenv/eval": ("knotenv.bench", "knotenv.training"),
 }
 
@@ -56,5 +77,5 @@ def test_no_upward_imports(layer):
 
 def test_the_checker_sees_a_lazy_upward_import(tmp_path):
     f = tmp_path / "m.py"
-    f.write_text("def f():\n    from policies.scripted import X\n")
-    assert "policies.scripted" in list(_imports(f))
+    f.write_text("def f():\n    from knotenv.policies.scripted import X\n")
+    assert "knotenv.policies.scripted" in list(_imports(f))

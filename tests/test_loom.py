@@ -19,7 +19,7 @@ from knotenv.loom.config import LoomConfig, make_loom_config
 from knotenv.loom.mechanisms import LoomMechanisms, MechanismFault, Trapezoid, geneva_angle
 from knotenv.loom.patterns import Pattern, PatternError, save_text
 from knotenv.loom.yarn_colour import hex_to_rgba
-from policies.scripted import SymmetricKnotPolicy
+from knotenv.policies.scripted import SymmetricKnotPolicy
 
 PITCH, TENSION = 2.5e-3, 15.0
 
@@ -332,7 +332,7 @@ def test_weave_cli_writes_json_and_image(tmp_path, capsys):
     import json
     from pathlib import Path
 
-    from knotenv import weave
+    from knotenv.cli import weave
 
     pat = save_text(Pattern(np.array([[1]]), ["#b22222", "#2f4f8f"], "one"), tmp_path / "one.txt")
     rc = weave.main(

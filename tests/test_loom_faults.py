@@ -18,7 +18,7 @@ from knotenv.loom.config import make_loom_config
 from knotenv.loom.mechanisms import KnifeFault, LoomMechanisms, WeftBreak
 from knotenv.loom.patterns import WRONG_RGB, Pattern, render_carpet
 from knotenv.loom.yarn_colour import hex_to_rgba, yarn_rgba
-from policies.scripted import SymmetricKnotPolicy
+from knotenv.policies.scripted import SymmetricKnotPolicy
 
 PAL = ["#b22222", "#2f4f8f"]
 

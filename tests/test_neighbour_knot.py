@@ -7,10 +7,10 @@ import pytest
 
 import knotenv  # noqa: F401
 from knotenv.config import make_config
+from knotenv.policies.scripted import SymmetricKnotPolicy
 from knotenv.sim import neighbour_knot as nk
 from knotenv.sim.common import FINGER, PUSHER, SPREADER, YARN
 from knotenv.sim.simulator import Simulator
-from policies.scripted import SymmetricKnotPolicy
 
 ON = {"fell.neighbour_knot": True}
 # Exact Coulomb friction throughout on the ball-joint yarn: standard's model until session 19 (docs/loom.md)

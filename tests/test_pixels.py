@@ -24,7 +24,7 @@ from knotenv.envs import headless_gl
 from knotenv.envs.cameras import make_pixels_config
 from knotenv.envs.headless_gl import PixelsUnavailableError
 from knotenv.envs.wrappers import ResidualAction
-from policies.scripted import SymmetricKnotPolicy
+from knotenv.policies.scripted import SymmetricKnotPolicy
 
 ENV = "knotenv/SymmetricKnot-v0"
 ROOT = Path(__file__).resolve().parents[1]
@@ -287,7 +287,7 @@ def test_gymnasium_and_sb3_check_env(gl, mode):
 
 
 def test_residual_base_acts_on_the_state_part(gl):
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     def residual(env):
         return ResidualAction(env, load_policy("scripted-symmetric", env))
@@ -355,7 +355,7 @@ def test_pixel_residual_training_smoke(gl, tmp_path):
     (res,) = rep["policies"].values()
     assert len(res["per_episode"]) == 1
     # rendered by the policy from a state env or by a pixel env: the same images, so the same actions
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     acts = []
     for env in (gym.make(ENV, fidelity="fast", randomize=1, config=SHORT), make(randomize=1)):

@@ -39,7 +39,7 @@ def test_random_policy_episode_does_not_depend_on_earlier_episodes():
     """Seed 6 gives the same random-policy episode whether it runs first or after seed 5."""
     import gymnasium as gym
 
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     kw = {"randomize": 2, "fidelity": "fast", "config": SHORT}
     two = ev.evaluate_policy("random", ENV, episodes=2, seed=5, progress=False, **kw)["per_episode"]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from knotenv.render import PANEL_H, PANEL_W, VIEWS, compose
+from knotenv.cli.render import PANEL_H, PANEL_W, VIEWS, compose
 
 NO_GL = 3  # the probe's exit code when the GL stack itself is missing (the only reason to skip)
 PROBE = f"""
@@ -55,7 +55,7 @@ def test_compose_puts_panels_side_by_side_with_labels():
 
 def test_render_finished_knot(tmp_path, egl):
     out = tmp_path / "knot.png"
-    cmd = [sys.executable, "-m", "knotenv.render", "--seed", "0", "--out", str(out)]  # standard: a verified knot
+    cmd = [sys.executable, "-m", "knotenv.cli.render", "--seed", "0", "--out", str(out)]  # standard: a verified knot
     r = subprocess.run(cmd, env=_egl_env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.is_file()

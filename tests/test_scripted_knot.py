@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import knotenv  # noqa: F401
-from policies.scripted import AsymmetricKnotPolicy, Phase, SymmetricKnotPolicy
+from knotenv.policies.scripted import AsymmetricKnotPolicy, Phase, SymmetricKnotPolicy
 from tests.knot_poses import LOOSE_16
 
 

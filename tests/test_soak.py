@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from knotenv import soak
+from knotenv.cli import soak
 from knotenv.envs.knot import knot_task
 
 ENV = "knotenv/SymmetricKnot-v0"
@@ -104,8 +104,8 @@ def test_phi_tracker_matches_the_progress_terms():
     import gymnasium as gym
 
     from knotenv.eval.episode import run_episode
+    from knotenv.policies.loading import load_policy
     from knotenv.training.phi_curve import PhiTracker
-    from policies.loading import load_policy
 
     env = gym.make(ENV, fidelity="fast")
     hook = PhiTracker()

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from knotenv.cli.sweep import load_sweep, main, rank
 from knotenv.config import ConfigError
-from knotenv.sweep import load_sweep, main, rank
 from knotenv.training.config import resolve
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -206,7 +206,7 @@ def test_reloaded_model_acts_the_same(trained_run):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     run = trained_run
     obs, env = probe_obs()

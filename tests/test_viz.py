@@ -17,8 +17,9 @@ import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
 import knotenv  # noqa: E402, F401
-from knotenv import demo  # noqa: E402
+from knotenv.cli import demo  # noqa: E402
 from knotenv.knots.pulltest import pull_test  # noqa: E402
+from knotenv.policies.scripted import SymmetricKnotPolicy  # noqa: E402
 from knotenv.viz import (  # noqa: E402
     EpisodeRecorder,
     RerunRecord,
@@ -31,7 +32,6 @@ from knotenv.viz import (  # noqa: E402
 )
 from knotenv.viz.carpet import CELL  # noqa: E402
 from knotenv.viz.frames import yarn_warp_contacts  # noqa: E402
-from policies.scripted import SymmetricKnotPolicy  # noqa: E402
 from tests.conftest import offscreen_gl_error  # noqa: E402
 
 ENV_ID = "knotenv/SymmetricKnot-v0"

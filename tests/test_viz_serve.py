@@ -50,7 +50,7 @@ def test_non_loopback_bind_warns_and_bad_address_names_the_option():
 
 def test_every_rerun_cli_takes_rerun_bind(monkeypatch):
     import train
-    from knotenv import weave
+    from knotenv.cli import weave
     from knotenv.eval import harness as evaluate
 
     assert evaluate.build_parser().parse_args(["--rerun-bind", "0.0.0.0"]).rerun_bind == "0.0.0.0"
@@ -58,7 +58,7 @@ def test_every_rerun_cli_takes_rerun_bind(monkeypatch):
     assert train.build_parser().parse_args(["--rerun-bind", "127.0.0.1"]).rerun_bind == "127.0.0.1"
     assert train.build_parser().parse_args([]).rerun_bind is None
     monkeypatch.setattr(serve, "_default_bind", serve.LOOPBACK)
-    from knotenv import demo
+    from knotenv.cli import demo
 
     with pytest.raises(SystemExit):  # argparse error naming the option, before any episode
         demo.main(["--rerun-bind", "nowhere", "--rerun", "x.rrd"])

@@ -8,8 +8,8 @@ import pytest
 
 import knotenv  # noqa: F401
 from knotenv.envs.wrappers import ResidualAction
-from policies.loading import load_policy
-from policies.scripted import SymmetricKnotPolicy
+from knotenv.policies.loading import load_policy
+from knotenv.policies.scripted import SymmetricKnotPolicy
 
 SHORT = {"task.time_limit": 0.5}  # 50 steps: enough to leave the first phases, cheap
 

@@ -25,7 +25,7 @@ def _mid_knot_state(fidelity: str):
     import gymnasium as gym
 
     import knotenv  # noqa: F401  (registers the env ids in a fresh process)
-    from policies.loading import scripted_policy
+    from knotenv.policies.loading import scripted_policy
 
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity=fidelity, randomize=LEVEL)
     obs, _ = env.reset(seed=SEED)

@@ -21,7 +21,7 @@ import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
 from knotenv.eval.episode import run_episode as play
-from policies.loading import scripted_policy
+from knotenv.policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
 TIMERS = tuple(mujoco.mjTIMERSTRING)  # index == mjtTimer value

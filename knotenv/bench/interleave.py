@@ -21,7 +21,7 @@ import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
 from knotenv.config import parse_kv
-from policies.loading import scripted_policy
+from knotenv.policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
 # The speed levers of #12 switched on (docs/speed-levers.md): ``new`` of the bench's ratio, the defaults ``old``.

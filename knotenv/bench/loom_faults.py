@@ -4,7 +4,7 @@
 
 Every knot of the pattern is prepared by :class:`~knotenv.loom.mechanisms.LoomMechanisms` (the simulated
 box, Geneva and knife); a knot counts when the presented pile has the target colour. This isolates the
-mechanism faults from the knot env's own failures; the full loop is ``python -m knotenv.weave``.
+mechanism faults from the knot env's own failures; the full loop is ``python -m knotenv.cli.weave``.
 Prints the share with its 95 % Wilson interval and the counts per outcome
 (JSON with ``--json``).
 """

@@ -24,7 +24,7 @@ import numpy as np
 from knotenv.bench.episode import make_env
 from knotenv.bench.util import summary
 from knotenv.eval.episode import run_episode as play
-from policies.loading import scripted_policy
+from knotenv.policies.loading import scripted_policy
 
 MB = 1024.0 * 1024.0
 LAYOUTS = (("dummy", 1), ("subproc", 1), ("subproc", 2))

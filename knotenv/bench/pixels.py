@@ -27,7 +27,7 @@ import knotenv  # noqa: F401  (registers the env ids)
 from knotenv.bench.util import command_line, loadavg, summary, write_json_atomic
 from knotenv.envs.headless_gl import PixelsUnavailableError
 from knotenv.machine import machine_info
-from policies.scripted import SymmetricKnotPolicy
+from knotenv.policies.scripted import SymmetricKnotPolicy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
 MODES = {  # name -> env kwargs

@@ -93,7 +93,7 @@ def step_cost(m, d, steps: int = 2, repeats: int = 15) -> tuple[float, int]:
 
 
 def probe(fidelity: str, seed: int = 10000, level: int = 1) -> dict:
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     env = gym.make("knotenv/SymmetricKnot-v0", randomize=level, fidelity=fidelity)
     policy = load_policy("scripted-symmetric", env)

@@ -39,7 +39,7 @@ def _value(key: str, value):
 
 def mid_knot_states(fidelity: str, seed: int = 10000, level: int = 1):
     """The env's model and copies of its data at :data:`STATE_STEPS` of a scripted episode."""
-    from policies.loading import load_policy
+    from knotenv.policies.loading import load_policy
 
     env = gym.make("knotenv/SymmetricKnot-v0", randomize=level, fidelity=fidelity)
     policy = load_policy("scripted-symmetric", env)

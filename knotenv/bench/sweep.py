@@ -18,7 +18,7 @@ from knotenv.bench.episode import make_env
 from knotenv.bench.util import loglog_slope, summary
 from knotenv.config import ConfigError
 from knotenv.eval.episode import run_episode as play
-from policies.loading import scripted_policy
+from knotenv.policies.loading import scripted_policy
 
 
 def mid_state(env, t_mid: float, t_home: float) -> tuple[dict | None, str]:

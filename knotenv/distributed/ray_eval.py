@@ -1,4 +1,4 @@
-"""The evaluation harness on a pool of Ray actors (``python -m knotenv.evaluate ... --ray``).
+"""The evaluation harness on a pool of Ray actors (``python -m knotenv.cli.evaluate ... --ray``).
 
 Each actor builds the same envs and policies as the serial harness once and keeps them between
 episodes; the driver hands out ``(policy, episode)`` pairs one at a time to whichever actor is free.
@@ -46,7 +46,7 @@ class EpisodeWorker:
     def __init__(self, env_id, randomize, fidelity, config, specs, packs, seed):
         import knotenv  # noqa: F401  (registers the env ids in the worker process)
         from knotenv.eval.harness import _make_env
-        from policies.loading import load_policy
+        from knotenv.policies.loading import load_policy
 
         # only a shipped model needs a folder; ``cleanup`` removes it (a killed actor never runs finalizers)
         self._tmp = tempfile.TemporaryDirectory(prefix="knotenv-policies-") if any(packs) else None

@@ -1,1 +1,1 @@
-"""The evaluation harness: one episode loop, statistics and tables (CLI: ``python -m knotenv.evaluate``)."""
+"""The evaluation harness: one episode loop, statistics and tables (CLI: ``python -m knotenv.cli.evaluate``)."""

@@ -8,7 +8,7 @@ Function use::
 
 CLI (see ``docs/evaluation.md``)::
 
-    python -m knotenv.evaluate --policy scripted-symmetric --policy random --episodes 20 --json eval.json
+    python -m knotenv.cli.evaluate --policy scripted-symmetric --policy random --episodes 20 --json eval.json
 
 Episode ``i`` of every policy uses seed ``seed + i``, so policies are compared on
 the same randomized scenes. All arguments are checked (and every policy loaded)
@@ -36,8 +36,8 @@ from knotenv.eval.episode import run_episode
 from knotenv.eval.stats import summarize
 from knotenv.eval.table import print_table  # noqa: F401  (part of this module's API)
 from knotenv.machine import machine_info
+from knotenv.policies.loading import check_spec, load_policy
 from knotenv.viz.serve import add_bind_argument, set_default_bind
-from policies.loading import check_spec, load_policy
 
 RERUN_LIVE = ("spawn", "serve")
 DEFAULT_ENV = "knotenv/SymmetricKnot-v0"
@@ -182,7 +182,7 @@ def equivalent_command(
         argv += ["--config", str(config)]
     elif isinstance(config, dict):
         argv += [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in flatten(config).items()]
-    return shlex.join(["python", "-m", "knotenv.evaluate", *argv])
+    return shlex.join(["python", "-m", "knotenv.cli.evaluate", *argv])
 
 
 def _write_json_atomic(path: str | Path, data: dict) -> None:
@@ -346,7 +346,7 @@ def evaluate(
 
 # ---------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m knotenv.evaluate", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.evaluate", description=__doc__.split("\n\n")[0])
     p.add_argument(
         "--policy",
         action="append",
@@ -406,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
             rerun=args.rerun,
             rerun_episodes=args.rerun_episodes,
             progress=not args.no_progress,
-            command=shlex.join(["python", "-m", "knotenv.evaluate", *argv]),
+            command=shlex.join(["python", "-m", "knotenv.cli.evaluate", *argv]),
             ray=args.ray,
             workers=args.workers,
         )

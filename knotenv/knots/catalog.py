@@ -126,7 +126,7 @@ add(
         env_id="knotenv/SymmetricKnot-v0",
         words=("L-under←, L-over→, R-over→, R-under←",),
         tails_between=2,
-        plan="policies.scripted:SymmetricKnotPolicy",
+        plan="knotenv.policies.scripted:SymmetricKnotPolicy",
         source="thesis §1, Fig. 1.2 (Ghordes, symmetrical or double knot)",
     )
 )
@@ -138,7 +138,7 @@ add(
         words=("L-under←, L-over→, R-under→",),
         tails_between=1,
         mirrored=True,
-        plan="policies.scripted:AsymmetricKnotPolicy",
+        plan="knotenv.policies.scripted:AsymmetricKnotPolicy",
         source="thesis §1, Fig. 1.2 (Persian, non-symmetrical or single knot)",
     )
 )

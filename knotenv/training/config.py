@@ -23,7 +23,7 @@ from knotenv.config import FIDELITIES, make_config
 from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml, to_dict
 from knotenv.envs.cameras import PixelsConfig, validate_pixels
 from knotenv.knots import catalog
-from policies.loading import builtin_names, scripted_names
+from knotenv.policies.loading import builtin_names, scripted_names
 
 
 def _one_of(names, what: str):
@@ -166,7 +166,7 @@ class CheckpointSection:
 
 @dataclass
 class FinalEvalSection:
-    """The harness run at the end (``knotenv.evaluate``): trained policy vs. baseline, written to eval.json."""
+    """The harness run at the end (``knotenv.cli.evaluate``): trained policy vs. baseline, written to eval.json."""
 
     episodes: int = F(20, 0, 10**5, "episodes per policy; 0 = skip")
     fidelity: str = F("standard", choices=FIDELITIES)

@@ -21,8 +21,8 @@ def make_env(cfg: TrainConfig, fidelity: str, randomize: int, collector: bool = 
     """One training or evaluation sub-env; ``collector``: wrapped to play async rollout columns itself."""
     import knotenv  # noqa: F401  (registers the env ids in a fresh subprocess)
     from knotenv.envs.wrappers import ResidualAction
+    from knotenv.policies.loading import load_policy
     from knotenv.training.worker_rollout import RolloutWorker
-    from policies.loading import load_policy
 
     px = pixel_kwargs(cfg)
     env = gym.make(cfg.train.env_id, randomize=randomize, fidelity=fidelity, config=dict(cfg.env), **px)

@@ -60,9 +60,9 @@ def curve(
 ) -> list[dict]:
     import yaml
 
+    from knotenv.policies.loading import load_policy
     from knotenv.training.config import resolve
     from knotenv.training.envs import make_env
-    from policies.loading import load_policy
 
     cfg = resolve(yaml.safe_load((run / "config.yaml").read_text()))
     env = make_env(cfg, cfg.train.fidelity, cfg.train.randomize)

@@ -2,7 +2,7 @@
 
     MUJOCO_GL=egl python -m knotenv.viz.screenshot --out docs/rerun_frame.png
 
-Records the scripted symmetric episode (``python -m knotenv.demo --rerun``, seed 0, standard
+Records the scripted symmetric episode (``python -m knotenv.cli.demo --rerun``, seed 0, standard
 fidelity) to a temporary ``.rrd``, opens it in the native viewer with its default blueprint and
 ``--screenshot-to`` (the viewer follows the recording to its last frame, then saves a picture and
 quits), and scales the picture to ``--width`` pixels. Without ``DISPLAY`` it starts ``Xvfb`` on a
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as d:
         rrd = args.rrd
         if rrd is None:
-            from knotenv import demo
+            from knotenv.cli import demo
 
             rrd = os.path.join(d, "knot.rrd")
             if demo.main(["--seed", str(args.seed), "--fidelity", args.fidelity, "--rerun", rrd]) != 0:

@@ -125,7 +125,7 @@ def read_at(path: str, step: int) -> tuple[dict, dict, dict]:
 
 def record(out_rrd: str, env_id: str, seed: int, fidelity: str, step: int):
     from knotenv.eval.episode import run_episode
-    from policies.loading import scripted_policy
+    from knotenv.policies.loading import scripted_policy
 
     env = gym.make(env_id, fidelity=fidelity, render_mode="rgb_array")
     policy = scripted_policy(env.unwrapped.knot.name, env)

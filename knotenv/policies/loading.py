@@ -32,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 
 from knotenv.knots import catalog
-from policies.base import RANDOM, RandomPolicy
+from knotenv.policies.base import RANDOM, RandomPolicy
 
 
 def builtin_names() -> list[str]:

@@ -1,6 +1,6 @@
 """Picture of a finished knot: front, side and top views side by side, saved as a PNG.
 
-    python -m knotenv.render [--env ID] [--out docs/knot.png] [--seed S] [--fidelity F]
+    python -m knotenv.cli.render [--env ID] [--out docs/knot.png] [--seed S] [--fidelity F]
 
 Runs one episode of the env's scripted policy (``scripted-symmetric`` for
 ``SymmetricKnot-v0``, ``scripted-asymmetric`` for ``AsymmetricKnot-v0``) until
@@ -28,7 +28,7 @@ from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 import knotenv  # noqa: E402,F401  (registers the env ids)
 from knotenv.atomic import atomic_write
 from knotenv.eval.episode import run_episode  # noqa: E402
-from policies.loading import load_policy  # noqa: E402
+from knotenv.policies.loading import load_policy  # noqa: E402
 
 VIEWS = ("front", "side", "top")
 PANEL_W, PANEL_H = 640, 480  # the model's offscreen buffer is 960x720, so this fits
@@ -110,7 +110,7 @@ def render_knot(
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.render", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.render", description=__doc__.split("\n\n")[0])
     p.add_argument("--env", default="knotenv/SymmetricKnot-v0", help="env id (default knotenv/SymmetricKnot-v0)")
     p.add_argument("--out", default="docs/knot.png", help="PNG path (default docs/knot.png)")
     p.add_argument("--seed", type=int, default=0)

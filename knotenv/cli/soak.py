@@ -1,6 +1,6 @@
 """Soak test: random actions in every action mode, fidelity and randomization level, and what they do to the scene.
 
-    python -m knotenv.soak --steps N --json OUT [--episodes E] [--levels 0 1 2] [--fidelities fast standard]
+    python -m knotenv.cli.soak --steps N --json OUT [--episodes E] [--levels 0 1 2] [--fidelities fast standard]
         [--modes absolute delta] [--actions uniform bangbang walk] [--max-unstable-rate 0.01] [--max-penetration M]
 
 Action types (one seeded stream per episode):
@@ -283,7 +283,7 @@ def markdown(cells: list[dict]) -> str:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m knotenv.soak", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.soak", description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=None, help="total env-step budget, split evenly over the cells")
     p.add_argument("--episodes", type=int, default=None, help="episodes per cell (cap)")
     p.add_argument("--json", help="write the report here (atomically)")

@@ -1,7 +1,7 @@
 """Hyperparameter sweeps with Ray Tune over the training config.
 
-    python -m knotenv.sweep --config configs/sweep_residual.yaml
-    python -m knotenv.sweep --config configs/sweep_residual.yaml sweep.trials=8 sweep.address=auto
+    python -m knotenv.cli.sweep --config configs/sweep_residual.yaml
+    python -m knotenv.cli.sweep --config configs/sweep_residual.yaml sweep.trials=8 sweep.address=auto
 
 A sweep YAML has three sections: ``sweep`` (see :class:`SweepSection`), ``overrides`` (training keys
 applied to every trial, as ``train.py key=value``) and ``search`` (training keys sampled per trial:
@@ -280,7 +280,7 @@ def run_sweep(sc: SweepConfig, out_dir: Path | None = None, command: str = "") -
 
 # ---------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m knotenv.sweep", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.sweep", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", required=True, metavar="YAML", help="sweep config (e.g. configs/sweep_residual.yaml)")
     p.add_argument("--out-dir", metavar="DIR", help="sweep folder (default <sweep.out>/<sweep.name>-<date>-<time>)")
     p.add_argument("overrides", nargs="*", metavar="key=value", help="sweep.* keys or training keys for every trial")
@@ -295,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         from knotenv.distributed import require_ray
 
         require_ray()
-        summary = run_sweep(sc, args.out_dir, command=shlex.join(["python", "-m", "knotenv.sweep", *argv]))
+        summary = run_sweep(sc, args.out_dir, command=shlex.join(["python", "-m", "knotenv.cli.sweep", *argv]))
     except (ConfigError, ValueError) as e:
         print(f"sweep: error: {e}", file=sys.stderr)
         return 2

@@ -1,8 +1,8 @@
 """One scripted knot episode, optionally recorded to Rerun.
 
-    python -m knotenv.demo                              # symmetric knot, prints the outcome
-    python -m knotenv.demo --rerun knot.rrd             # ... and records it (open: rerun knot.rrd)
-    python -m knotenv.demo --env knotenv/AsymmetricKnot-v0 --rerun serve   # headless: attach a viewer
+    python -m knotenv.cli.demo                              # symmetric knot, prints the outcome
+    python -m knotenv.cli.demo --rerun knot.rrd             # ... and records it (open: rerun knot.rrd)
+    python -m knotenv.cli.demo --env knotenv/AsymmetricKnot-v0 --rerun serve   # headless: attach a viewer
 
 The scripted policy matches the env's target knot (symmetric or asymmetric).
 """
@@ -20,8 +20,8 @@ from knotenv.config import FIDELITIES, ConfigError
 from knotenv.envs.randomize import LEVELS
 from knotenv.eval.episode import run_episode
 from knotenv.knots import catalog
+from knotenv.policies.loading import scripted_policy
 from knotenv.viz.serve import add_bind_argument, set_default_bind
-from policies.loading import scripted_policy
 
 
 def make_policy(env):
@@ -84,7 +84,7 @@ def bench(env_id: str, seed: int, fidelity: str, n: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.demo", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.demo", description=__doc__.split("\n\n")[0])
     envs = [k.env_id for k in catalog.specs()]
     p.add_argument("--env", default=envs[0], choices=envs, help="env id (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0)

@@ -1,4 +1,4 @@
-"""Weave a carpet patch end to end: ``python -m knotenv.weave --pattern star --rows 4 --knots 6``.
+"""Weave a carpet patch end to end: ``python -m knotenv.cli.weave --pattern star --rows 4 --knots 6``.
 
 Runs ``knotenv/LoomCycle-v0`` with a knot policy (the scripted symmetric knot by
 default), prints one line per knot and a summary table, and optionally writes a
@@ -25,12 +25,12 @@ from knotenv.envs.randomize import LEVELS
 from knotenv.eval.episode import run_episode
 from knotenv.knots import catalog
 from knotenv.loom.patterns import PatternError, atomic_write, cell_ok, render_carpet, save_image
+from knotenv.policies.loading import builtin_names, load_policy
 from knotenv.viz.serve import add_bind_argument, set_default_bind
-from policies.loading import builtin_names, load_policy
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m knotenv.weave", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.weave", description=__doc__.split("\n\n")[0])
     p.add_argument(
         "--pattern",
         default="star",
@@ -143,7 +143,7 @@ def run(args) -> dict:
     info, wall = ep.info, ep.wall_time
     s = info["summary"]
     report = {
-        "command": "python -m knotenv.weave " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        "command": "python -m knotenv.cli.weave " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
         "pattern": loom.pattern.name,
         "rows": loom.pattern.rows,
         "knots": loom.pattern.knots,

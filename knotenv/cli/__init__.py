@@ -1,0 +1,1 @@
+"""Command-line tools: ``python -m knotenv.cli.<tool>`` or the ``knotenv-<tool>`` scripts."""
