@@ -47,45 +47,23 @@ class KnotEnvConfig:
     action: ActionConfig = field(default_factory=ActionConfig)
 
 
-# "fast" fidelity: coarser warps, a 3.3x coarser step, the (graded, default) yarn on hinge pairs, and yarn–yarn
-# contact kept (a knot whose yarn could pass through itself would not be a real knot). The knot must still verify.
-# History (docs/model.md, "Fast fidelity"): at 16 yarn segments (1.9 mm chords) the knot held both pulls
-# but never seated (0 % verified), at 18 it verified 9/20 at level 1, at 20 (0.2 ms) 85/100. With the
-# step at 0.4 ms and the standard 24 segments it verified 92/100 at level 1 (standard: 96.5 %), 91/100 with
-# the solver limits below, and runs 1.28x faster than the 20-segment 0.2 ms model (issue #12). At 0.4 ms with
-# 20 segments: 81/100. Then noslip only for the pull and a 0.625 ms step: 99/100.
+# The "fast" fidelity, the one policies train on: the same knot, scene and task on a coarser, cheaper model. Its
+# scripted knot must still verify at standard's rate; docs/explanation/speed-levers.md gives each override's
+# evidence. Yarn–yarn contact stays on (a yarn that passes through itself ties no real knot).
 FAST_OVERRIDES: dict[str, Any] = {
-    # (hinge-pair joints, the dense Jacobian and noslip only for the pull came from here and became both fidelities'
-    # defaults in session 19. Hinge pairs: on 28 segments (60 yarn DoF instead of 75 on 24 ball joints) 1.20x less
-    # CPU per sim-s, L1 98/100 (ball, 24: 99/100); on the 24 segments 1.43x but 93/100: a wrap bends too far per
-    # joint for two hinges in series. Then 26 segments with solver tolerance 1e-5: 1.12x more, L1 98/100)
-    # (the graded yarn, yarn.segments / yarn.tail_segments, is the default at both fidelities: on fast's hinge pairs
-    # 1.34x less CPU per sim-s than 26 uniform segments and L1 100/100; uniform 20: 95/100, 18: 60/100)
-    "sim.tolerance": 3e-5,  # (1e-5 until session 18: see below)
-    # (the dense constraint Jacobian, MuJoCo's sparse from 60 DoF: the same equations, 1.21x less CPU per sim-s
-    # at fast, interleaved, seeds 10000-10001, L1 198/200, sparse: 197/200)
+    # a 3x longer physics step; the noslip passes for the pull only (sim.noslip_phase) are what let it grow
+    "sim.timestep": 1e-3,
+    # the same 10 ms control period as standard (1/3000 s x 30)
+    "sim.frame_skip": 10,
+    # 2 x the step, the stiffest coupling MuJoCo allows (it clamps shorter time constants to 2 x timestep)
+    "weaver.coupling_solref": 2e-3,
+    # an earlier solver exit (standard: 1e-8); the fast knot verifies as often as with 1e-8
+    "sim.tolerance": 3e-5,
+    # fewer warp links, fewer DoF in the solve; the knot still verifies on two links per target warp
     "warp.target_segments": 2,
     "warp.neighbour_segments": 1,
-    # (session 18: tolerance 1e-5 -> 3e-5, target warps 3 -> 2 links, yarn.self_exclude 2 -> 3, together 1.08x less
-    # CPU per sim-s (interleaved, seeds 10000-10001, both tie; alone 1.04x / 1.03x / 1.02x in session 17), L1 197/200
-    # (198/200 before), L2 96/100 (93), L0 20/20, random delta actions 0/600 unstable; docs/speed-levers.md)
+    # one more excluded neighbour per yarn segment: fewer contact pairs; a hairpin tighter than ~1 mm could fold
     "yarn.self_exclude": 3,
-    # (noslip only for the pull test: 1.25x less CPU per sim-s at fast, L1 96/100, was 91/100; at standard on ball
-    # joints it cost the knot 185/200 against 193/200 in session 11, on its hinge pairs none: docs/speed-levers.md)
-    # with noslip off while the weaver holds the yarn, the step could grow: L1 at 0.4 / 0.5 / 0.625 / 1 ms:
-    # 96 / 98 / 99 / 85 of 100 (24 ball-joint segments); 0.625 ms was 1.43x less CPU per sim-s than 0.4 ms. On the
-    # 26 hinge-pair segments, 0.625 / 0.833 / 0.909 / 1 ms: 98 / 98 / 98 / 97 of 100, and 0.833 ms is 1.20x less CPU
-    # per sim-s than 0.625 ms (0.909: 1.25x, 1 ms: 1.24x), soaking 0/200 unstable at levels 0-2 (docs/speed-levers.md)
-    # (session 17, on the graded yarn and the dense Jacobian: 0.909 ms 1.09x less CPU per sim-s than 0.833 ms, L1
-    # 198/200 as at 0.833 ms, L2 93/100 (94), L0 20/20, soak 0/600; 1 ms 1.19x but 96/100 with one unstable)
-    # (session 21, on session 18's fast model: 1 ms 1.09x less CPU per sim-s than 0.909 ms, interleaved, seeds
-    # 10000-10003, all tie; L1 198/200 (0.909 ms: 197/200), L2 96/100 (96/100), L0 20/20, soak 0/600 unstable)
-    "sim.timestep": 1e-3,
-    "sim.frame_skip": 10,  # the same 10 ms control period as standard (1/3000 s x 30)
-    "weaver.coupling_solref": 2e-3,  # 2 x the step, MuJoCo's smallest (it clamps shorter time constants)
-    # (the solver caps sim.iterations / sim.ls_iterations = 100 / 50, now both fidelities' defaults, came from
-    # here: at 0.4 ms with 30 / 20, uniform random delta actions left 1, 3 and 5 of 200 episodes unstable at levels
-    # 0-2; with 100 / 50 none)
 }
 
 

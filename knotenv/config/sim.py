@@ -17,62 +17,94 @@ class SimConfig:
         1 / 3000,
         2e-5,
         2e-3,
-        "crutch: physics timestep, s (docs/numerical-crutches.md); 0.25 ms until session 19, when 1/3000 s with "
-        "the hinge pairs and noslip for the pull only kept the knot and the loom (docs/speed-levers.md)",
+        "crutch: physics timestep, s: the largest at which the scripted knot and the loom's knots still verify at "
+        "their rates",
     )
-    frame_skip: int = F(30, 1, 1000, "physics steps per env step (control period = timestep × frame_skip)")
-    integrator: str = F("implicitfast", choices=("implicitfast", "implicit", "Euler", "RK4"))
-    solver: str = F("Newton", choices=("Newton", "PGS", "CG"))
-    cone: str = F("elliptic", choices=("elliptic", "pyramidal"))
+    frame_skip: int = F(
+        30, 1, 1000, "physics steps per env step; control period = sim.timestep × frame_skip = 10 ms at both fidelities"
+    )
+    integrator: str = F(
+        "implicitfast",
+        choices=("implicitfast", "implicit", "Euler", "RK4"),
+        doc="MuJoCo integrator: implicitfast integrates the damping crutches implicitly at the cost of an explicit "
+        "step",
+    )
+    solver: str = F(
+        "Newton",
+        choices=("Newton", "PGS", "CG"),
+        doc="MuJoCo constraint solver: Newton converges on the stiff knot contacts; CG blew up",
+    )
+    cone: str = F(
+        "elliptic",
+        choices=("elliptic", "pyramidal"),
+        doc="friction cone: elliptic is exact Coulomb friction; on pyramidal cones the knot slides in the pull",
+    )
     iterations: int = F(
         100,
         1,
         1000,
-        "solver iterations (a cap: most steps exit on sim.tolerance long before it). Room for the hard steps of "
-        "the coarser steps: with 30, the 0.25 ms standard step on graded yarn left 3 of 200 scripted L1 episodes "
-        "unstable, each tied with 100; no cost (1.01x interleaved); fast at 0.4 ms: random actions unstable in "
-        "1-5 of 200 episodes per level with 30 / 20, none with 100 / 50 (docs/speed-levers.md)",
+        "cap on the solver's iterations: most steps exit on sim.tolerance long before it; the hardest steps of random "
+        "actions need the room",
     )
-    ls_iterations: int = F(50, 1, 1000, "line-search iterations (a cap; 20 before session 14, see sim.iterations)")
+    ls_iterations: int = F(
+        50, 1, 1000, "cap on the line-search iterations of each solver iteration (see sim.iterations)"
+    )
     jacobian: str = F(
         "dense",
         choices=("auto", "dense", "sparse"),
-        doc="speed lever (both fidelities: dense): constraint Jacobian layout (MuJoCo's opt.jacobian; auto = "
-        "sparse from 60 DoF, so sparse here). The same equations in another memory layout, only the rounding "
-        "differs: dense is 1.21x less CPU per sim-s at fast (its main island holds 72-78 of 84 DoF), 1.04x at "
-        "standard on its ball joints (docs/speed-levers.md)",
+        doc="speed lever: constraint Jacobian layout (MuJoCo's opt.jacobian; auto = sparse from 60 DoF). The same "
+        "equations: dense is faster here, where the main island holds most DoF",
     )
     tolerance: float = F(
         1e-8,
         1e-12,
         1e-2,
-        "solver tolerance (early exit); speed lever (standard: off; fast: 1e-5, L1 98/100 with 26 hinge-pair "
-        "segments, when it was taken): 1e-5 is L1 std 1.32x, fast 1.05x (docs/speed-levers.md)",
+        "speed lever: solver tolerance for the early exit; standard 1e-8 (as good as exact), fast 3e-5, where the "
+        "knot still verifies at standard's rate",
     )
-    contact_solref: float = F(0.002, 1e-4, 0.1, "crutch: stiff contact time constant of every yarn contact geom, s")
+    contact_solref: float = F(
+        0.002,
+        1e-4,
+        0.1,
+        "crutch: contact time constant of every yarn contact geom, s: stiff, so the 1 mm yarn cannot pass through the "
+        "1 mm warps",
+    )
     contact_solimp: tuple = F(
-        (0.99, 0.9999, 1e-4, 0.5, 2.0), doc="crutch: stiff contact impedance of every yarn contact geom"
+        (0.99, 0.9999, 1e-4, 0.5, 2.0),
+        doc="crutch: contact impedance of every yarn contact geom: stiff from 0.1 mm of penetration; MuJoCo's default "
+        "lets the yarn pass through a warp",
     )
-    noslip_iterations: int = F(3, 0, 100, "crutch: noslip post-solver passes (removes soft-friction creep)")
+    noslip_iterations: int = F(
+        3,
+        0,
+        100,
+        "crutch: noslip post-solver passes: they remove the creep of soft friction (about 2 mm/s, over the pull "
+        "test's limit); 1 costs as much as 3",
+    )
     noslip_phase: str = F(
         "pull",
         choices=NOSLIP_PHASES,
-        doc="crutch: when the noslip passes run: 'always', or 'pull' = only from when the env moves the weaver "
-        "clear for the pull test (clearing, settling, both pulls), where the released knot must not creep; "
-        "while the weaver holds the yarn, none (MuJoCo's soft friction). Noslip is 36-59 % of standard's mj_step "
-        "(docs/speed-levers.md). 'always' was standard's until session 19: it judges a neighbour knot lying on "
-        "the target warps more strictly (docs/loom.md), but loosens the hinge-pair knot",
+        doc="crutch: when the noslip passes run: 'always', or 'pull' = from when the env moves the weaver clear for "
+        "the pull test, where the released knot must not creep. While the weaver holds the yarn its servos carry "
+        "the loads, and exact friction there loosens the hinge-pair knot",
     )
     impratio: float = F(
         1.0,
         1.0,
         1000.0,
-        "crutch: ratio of frictional to normal contact impedance (elliptic cones): > 1 makes friction stiffer "
-        "than the normal force, so less soft-friction creep, at no cost per step (MuJoCo's default 1)",
+        "crutch: ratio of frictional to normal contact impedance (elliptic cones): > 1 stiffens friction against "
+        "creep at no cost per step; MuJoCo's default 1, since higher values went unstable on these stiff contacts "
+        "without noslip",
     )
     island: bool = F(
         True,
-        doc="speed lever: solve constraint islands separately; False sets mjDSBL_ISLAND: one solve is cheaper "
-        "here, the main island holds most DoF (L1 std 1.05x, fast 1.01x; docs/speed-levers.md)",
+        doc="speed lever: solve constraint islands separately (False sets mjDSBL_ISLAND); on, since off gains little "
+        "here and made a posed knot unstable",
     )
-    max_qacc: float = F(1e7, 1e2, 1e12, "|qacc| above this counts as unstable")
+    max_qacc: float = F(
+        1e7,
+        1e2,
+        1e12,
+        "an |qacc| above this ends the episode as unstable (info['unstable']): far above any acceleration the real "
+        "scene sees",
+    )

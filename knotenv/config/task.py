@@ -19,27 +19,48 @@ class TaskConfig:
     """Observation, reward, termination and the pull test."""
 
     target: str = F("symmetric", check=_catalogued_knot, doc="the knot to tie: a name in knotenv.knots.catalog")
-    time_limit: float = F(4.0, 0.5, 60.0, "episode truncation, s of sim time")
-    pull_force: float = F(0.2, 0.0, 5.0, "pull test: force on each tail, N (first -y, then +z)")
-    pull_duration: float = F(0.5, 0.05, 5.0, "pull test: hold time of each of the two pulls, after the ramp, s")
-    pull_ramp: float = F(0.05, 0.001, 1.0, "pull test: time over which each pull force ramps up, s")
-    pull_max_creep: float = F(2e-3, 1e-5, 0.1, "pull test: max knot speed at the end of each pull, m/s")
+    time_limit: float = F(
+        4.0,
+        0.5,
+        60.0,
+        "episode truncation, s of simulated time: the scripted knot ties and passes its pull test in about 3.4 s",
+    )
+    pull_force: float = F(
+        0.2,
+        0.0,
+        5.0,
+        "pull test: force on each tail, N, first −y (tightens a Ghiordes knot), then +z (strips a knot that is only "
+        "trapped)",
+    )
+    pull_duration: float = F(0.5, 0.05, 5.0, "pull test: hold time of each of the two pulls after its ramp, s")
+    pull_ramp: float = F(
+        0.05, 0.001, 1.0, "pull test: time over which each pull force ramps up, s: a step load would shake the knot"
+    )
+    pull_max_creep: float = F(
+        2e-3,
+        1e-5,
+        0.1,
+        "pull test: largest knot speed at the end of each pull, m/s: a holding knot stands still; noslip leaves under "
+        "0.5 mm/s",
+    )
     clear_lift: float = F(5e-3, -0.02, 0.02, "before the pull the env lifts the weaver's arm to this arm_z, m")
-    clear_time: float = F(0.2, 0.02, 2.0, "time the env gives the weaver to move clear and the knot to settle, s")
-    seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: max knot displacement, m")
-    max_gap: float = F(3e-4, 0.0, 5e-3, "success needs the knot tight: largest yarn–warp gap at its crossings, m")
+    clear_time: float = F(
+        0.2, 0.02, 2.0, "time the env gives the weaver to move clear and the knot to settle before the pull, s"
+    )
+    seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: largest knot displacement over both pulls, m")
+    max_gap: float = F(3e-4, 0.0, 5e-3, "a verified knot is tight: largest yarn–warp gap at its crossings, m")
     knot_check_every: int = F(
         16,
         1,
         50,
-        "speed lever: while a grasp or the pile handler holds the yarn, the knot's class, word, tails, height and "
-        "gap (reward potential, info) are observed every this many env steps, its wraps (the observation's) every "
-        "step; once the yarn is free (the pull and release checks) every step, and on the episode's last step. "
-        "Observations, actions and terminations do not change with it; the reward's potential moves at most k - 1 "
-        "steps late. 8 (80 ms, session 13): fast env overhead ~12 % -> ~9 %; 16 (160 ms, session 18): the env's "
-        "Python per fast episode -9 % more (docs/benchmarks.md); 1: every step",
+        "speed lever: while a grasp or the pile handler holds the yarn, the full knot check (class, word, tails, "
+        "height, gap: reward potential and info) runs every this many env steps, the wraps every step; once the yarn "
+        "is free, every step. Observations, actions and terminations do not change; the reward's potential lags at "
+        "most k − 1 steps (1: every step)",
     )
-    seated_height: float = F(4e-3, 5e-4, 0.02, "knot counts as seated within this height above the fell")
+    seated_height: float = F(
+        4e-3, 5e-4, 0.02, "the knot counts as seated within this height above the fell, m: about three yarn diameters"
+    )
     yarn_keypoints: int = F(9, 3, 96, "yarn centre-line keypoints in the observation")
     warp_keypoints: int = F(5, 2, 40, "keypoints per target warp in the observation")
     w_progress: float = F(1.0, 0.0, 100.0, "reward weight: change in winding progress")
@@ -48,7 +69,9 @@ class TaskConfig:
     w_tension: float = F(0.5, 0.0, 100.0, "reward weight: penalty for warp over-tension")
     w_action: float = F(0.01, 0.0, 10.0, "reward weight: action magnitude penalty")
     w_failure: float = F(5.0, 0.0, 1000.0, "reward weight: penalty for unrecoverable failure")
-    learning_obs: bool = F(False, doc="append ctrl_target, ends_to_grippers and ends_to_gap to the observation")
+    learning_obs: bool = F(
+        False, doc="append ctrl_target, ends_to_grippers and ends_to_gap to the observation (for learned policies)"
+    )
 
 
 ACTION_MODES = ("absolute", "delta")

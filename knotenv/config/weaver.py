@@ -11,45 +11,62 @@ from knotenv.configtree import F
 class WeaverConfig:
     """Weaver end effector (thesis §6.2.4, Fig. 6.28–6.29) and the PPP arm (§6.2.3)."""
 
-    knot_height: float = F(6e-3, 2e-3, 0.03, "height above the fell where the pile is presented")
-    present_y: float = F(-2.0e-3, -0.01, -0.8e-3, "y of the presented pile (in front of the warps)")
+    knot_height: float = F(6e-3, 2e-3, 0.03, "height above the fell where the pile is presented, m")
+    present_y: float = F(-2.0e-3, -0.01, -0.8e-3, "y of the presented pile, in front of the warps, m")
     arm_kp: float = F(5000.0, 1.0, 1e5, "PPP arm position gain, N/m")
-    arm_force: float = F(5.0, 0.1, 100.0, "PPP arm force limit, N (push-down force on the knot)")
+    arm_force: float = F(
+        5.0,
+        0.1,
+        100.0,
+        "PPP arm force limit, N: the push-down force on the knot; a harder beat-up crushes the yarn between comb and "
+        "fell and destabilises the solver",
+    )
     arm_range: float = F(30e-3, 1e-3, 0.05, "PPP arm travel from its home, each axis, m (covers the push-down)")
     pusher_z: float = F(
-        20e-3, 0.0, 0.03, "height of the comb's lower edge above the knot height (clear of the collar in the drop)"
+        20e-3,
+        0.0,
+        0.03,
+        "height of the comb's lower edge above the knot height, m: clear of the collar while the arm drops",
     )
-    present_half_width: float = F(2.5e-3, 1e-3, 6e-3, "half width of the presented inverted-U pile (outer-gap centres)")
-    present_bend: float = F(1e-3, 2e-4, 3e-3, "bend radius at the corners of the presented pile")
-    finger_axis_x: float = F(7.2e-3, 1e-3, 0.02, "|x| of each finger's rotation axis from the pair centre")
-    finger_axis_z: float = F(6.4e-3, -0.01, 0.02, "height of the finger axes above the knot height")
-    finger_tip_dx: float = F(4.7e-3, 0.0, 0.02, "gripper tip offset from the axis at rotation 0, inward")
-    finger_tip_dz: float = F(6.5e-3, -0.02, 0.02, "gripper tip offset from the axis at rotation 0, upward")
+    present_half_width: float = F(
+        2.5e-3, 1e-3, 6e-3, "half width of the presented inverted-U pile between the outer-gap centres, m"
+    )
+    present_bend: float = F(1e-3, 2e-4, 3e-3, "bend radius at the corners of the presented pile, m")
+    finger_axis_x: float = F(7.2e-3, 1e-3, 0.02, "|x| of each finger's rotation axis from the pair centre, m")
+    finger_axis_z: float = F(6.4e-3, -0.01, 0.02, "height of the finger axes above the knot height, m")
+    finger_tip_dx: float = F(4.7e-3, 0.0, 0.02, "gripper tip offset from its axis at rotation 0, inward, m")
+    finger_tip_dz: float = F(6.5e-3, -0.02, 0.02, "gripper tip offset from its axis at rotation 0, upward, m")
     finger_slide_range: tuple = F((-4e-3, 4e-3), doc="finger translation along y, m")
     finger_rot_range: tuple = F((-0.5, 0.8), doc="finger rotation, rad (0 = at the presented pile ends)")
     finger_kp: float = F(1000.0, 1.0, 1e5, "finger slide position gain, N/m")
     finger_rot_kp: float = F(0.2, 1e-4, 10.0, "finger rotation gain, N·m/rad")
     finger_force: float = F(3.0, 0.1, 100.0, "finger slide force limit, N")
-    spreader_z: float = F(24e-3, 5e-3, 0.045, "height of the warp spreader above the fell")
+    spreader_z: float = F(24e-3, 5e-3, 0.045, "height of the warp spreader above the fell, m")
     spreader_reach_range: tuple = F((-8e-3, 2e-3), doc="spreader carriage y travel, m")
     spreader_open_range: tuple = F((0.0, 1.5e-3), doc="spreader jaw opening beyond closed, m")
     spreader_kp: float = F(3000.0, 1.0, 1e5, "spreader position gain, N/m")
     pile_reach_range: tuple = F((-14e-3, -1e-3), doc="pile-end gripper y travel, m")
-    pile_z: float = F(16.9e-3, 2e-3, 0.04, "height of the pile-end gripper jaws above the fell")
+    pile_z: float = F(16.9e-3, 2e-3, 0.04, "height of the pile-end gripper jaws above the fell, m")
     pile_kp: float = F(200.0, 1.0, 1e5, "pile-end gripper slide gain, N/m")
-    grip_capture: float = F(1.5e-3, 2e-4, 5e-3, "max tip–yarn distance at which a closing grip catches")
+    grip_capture: float = F(1.5e-3, 2e-4, 5e-3, "largest tip–yarn distance at which a closing grip catches the yarn, m")
     handler_hold: float = F(
         1.0,
         0.0,
         100.0,
-        "pile handler's hold on each yarn point, N (0: it never lets go): a clamp whose pull exceeds it lets that "
-        "point go. Design assumption (the thesis gives no clamp force); the scripted knot loads it with <= 0.3 N "
-        "(standard, level 0 seed 0 and level 2 seeds 1-6), random actions with up to 1.8 N before a blow-up",
+        "pile handler's hold on each yarn point, N (0: it never lets go): a point pulled harder is let go. A design "
+        "assumption (the thesis gives no clamp force), above the at most 0.3 N the scripted knot puts on it",
     )
-    pile_jaw_half_width: float = F(2.6e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in x")
-    pile_jaw_half_height: float = F(2.5e-3, 5e-4, 6e-3, "pile-end gripper jaws catch a tail within ±this in z")
-    grip_solref: float = F(0.004, 0.001, 0.1, "crutch: grip constraint time constant (softer than contact)")
-    mechanism_gravcomp: bool = F(True, doc="mechanism weights are carried by their drives")
+    pile_jaw_half_width: float = F(2.6e-3, 5e-4, 6e-3, "the pile-end gripper's jaws catch a tail within ± this in x, m")
+    pile_jaw_half_height: float = F(
+        2.5e-3, 5e-4, 6e-3, "the pile-end gripper's jaws catch a tail within ± this in z, m"
+    )
+    grip_solref: float = F(
+        0.004,
+        0.001,
+        0.1,
+        "crutch: time constant of the grip constraint, s: softer than contact, so a pinched yarn stays stable",
+    )
+    mechanism_gravcomp: bool = F(True, doc="the drives carry the mechanisms' weight, as a real servo holds its axis")
     # Drive data. The thesis gives the mechanism types, not their drive data (Ch. 6): these are design
     # assumptions for a small desktop weaver, chosen so each servo is critically damped (kv = 2·sqrt(kp·m)).
     arm_carriage_mass: float = F(0.05, 1e-3, 10.0, "mass of each PPP arm stage, kg")
@@ -69,18 +86,15 @@ class WeaverConfig:
         1.0,
         0.1,
         100.0,
-        "spreader reach and opening force limits, N: spreading two 15 N warps by 0.4 mm at the jaws (18 mm "
-        "above the knot) takes ~0.35 N each; at 5 N the servo drove the 2 g jaws into the warps and their "
-        "chatter threw the legs off (L1, seeds 10000-10079: first half kept both wraps 75/80 at 5 N, 80/80 at 1 N)",
+        "spreader reach and opening force limit, N: spreading two 15 N warps by 0.4 mm at the jaws takes about 0.35 N "
+        "each; a higher limit drives the 2 g jaws into the warps, whose chatter throws the legs off",
     )
     coupling_solref: float = F(
         1 / 1500,
         1e-4,
         0.1,
-        "time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid; MuJoCo's "
-        "soft equality is mass-scaled, so on a 2 g jaw its default 20 ms let the undriven right jaw lag 0.7 mm "
-        "behind the left (2 ms: 0.18 mm) against a 15 N warp. 2 x the standard 1/3000 s timestep, MuJoCo's "
-        "smallest (it clamps shorter time constants to 2 x timestep; at 0.4 ms: 0.01 mm)",
+        "crutch: time constant of the spreader crank and finger gear couplings, s: a real linkage is rigid, so 2 × "
+        "sim.timestep, the shortest MuJoCo allows; a softer one lets the undriven jaw lag behind its 15 N warp",
     )
     finger_mass: float = F(2e-3, 1e-4, 0.1, "mass of each finger's slide body (arm 1/2, pad 1/4 of it), kg")
     finger_damping: float = F(0.05, 0.0, 10.0, "finger slide damping, N·s/m")
@@ -95,4 +109,6 @@ class WeaverConfig:
     pile_mass: float = F(3e-3, 1e-4, 0.5, "pile-end gripper carriage mass (its jaw weighs 1/3 of it), kg")
     pile_damping: float = F(0.05, 0.0, 10.0, "pile-end gripper slide damping, N·s/m")
     pile_force: float = F(3.0, 0.1, 100.0, "pile-end gripper reach force limit, N")
-    friction: float = F(0.3, 0.0, 2.0, "yarn–tool friction (finger pads, pusher comb; polished metal on wool)")
+    friction: float = F(
+        0.3, 0.0, 2.0, "yarn–tool friction coefficient (finger pads, pusher comb): polished metal on wool"
+    )
