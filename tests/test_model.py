@@ -114,7 +114,7 @@ def test_warp_behaves_like_a_tensioned_string():
         d.qfrc_applied[:] = 0.0
         mujoco.mj_applyFT(m, d, np.array([0.0, f, 0.0]), np.zeros(3), d.xpos[body].copy(), body, d.qfrc_applied)
         mujoco.mj_step(m, d)
-    # the top pin is an equality constraint: under 15 N it gives a little (docs/numerical-crutches.md)
+    # the top pin is an equality constraint: under 15 N it gives a little (docs/explanation/numerical-crutches.md)
     top = d.site_xpos[m.site(f"loom/w{k}_top").id, 2]
     bottom = d.xpos[m.body(f"loom/w{k}_tensioner").id, 2]
     assert abs(top - w.z_top) < 2.5e-3

@@ -24,16 +24,16 @@ from knotenv.config import parse_kv
 from knotenv.policies.loading import scripted_policy
 
 ENV_ID = "knotenv/SymmetricKnot-v0"
-# The speed levers of #12 switched on (docs/speed-levers.md): ``new`` of the bench's ratio, the defaults ``old``.
-# Off at standard: with the hinge pairs (its default since session 19) they cost the scripted knot 13 points at
-# level 1 (89 % -> 76 %, 200 episodes each, on the model then).
+# The speed levers of #12 that stay off, switched on (docs/explanation/speed-levers.md): ``new`` of the bench's
+# ratio, the defaults ``old``. Off at standard: with the hinge pairs they cost the scripted knot 13 points at
+# level 1 (89 % -> 76 %, 200 episodes each, on the model of that decision).
 LEVERS = {
     "standard": {"sim.island": False, "sim.tolerance": 1e-5},
     # fast has its own tolerance (knotenv.config.FAST_OVERRIDES), and the hinge pairs are both fidelities' default;
     # island solving off is left: +1 %, and a posed knot of tests/test_pulltest.py went unstable with it
     "fast": {"sim.island": False},
 }
-# The lever fields at their values before #12 (the defaults until session 19, when standard took the hinge pairs).
+# The lever fields at their values before #12 (standard's defaults before it took the hinge pairs).
 PRE_12 = {
     "sim.island": True,
     "sim.tolerance": 1e-8,
@@ -42,8 +42,8 @@ PRE_12 = {
     "warp.neighbour_segments": 2,
 }
 
-# The standard model before session 14 (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old``
-# of the bench's standard-model ratio, the standard defaults ``new`` (docs/model.md, docs/speed-levers.md).
+# The first standard model (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old`` of the
+# bench's standard-model ratio, the standard defaults ``new`` (docs/explanation/speed-levers.md).
 STANDARD_BEFORE = {
     "yarn.segments": 24,
     "yarn.tail_segments": 0,
@@ -52,7 +52,7 @@ STANDARD_BEFORE = {
     "weaver.coupling_solref": 4e-4,
     "sim.iterations": 30,
     "sim.ls_iterations": 20,
-    # the fields standard changed in session 19, at their values then (ball joints, noslip always, sparse Jacobian)
+    # the fields standard changed with the hinge pairs, at their values before (ball joints, noslip always, sparse)
     "yarn.joint_type": "ball",
     "sim.noslip_phase": "always",
     "sim.jacobian": "auto",
@@ -71,7 +71,7 @@ FAST_BEFORE = {
     "sim.iterations": 30,
     "sim.ls_iterations": 20,
     "sim.noslip_phase": "always",
-    # the fields fast has changed since, at their values then (session 17: the Jacobian; session 18: the rest)
+    # the fields fast has changed since, at their values then (the Jacobian layout, the warps, the self-exclusion)
     "sim.jacobian": "auto",
     "warp.target_segments": 3,
     "yarn.self_exclude": 2,

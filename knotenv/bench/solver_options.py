@@ -5,7 +5,7 @@ it (reach, wrap, tails out, tighten). From each state it times bare ``mj_step`` 
 once with the model's own options and once per variant, each variant an ``MjOption`` field set on the
 same compiled model (``noslip_iterations=0``, ``jacobian=dense`` ...). It measures cost only: a variant's
 trajectory differs from the default's, so whether the knot still ties is the harness's question
-(``docs/speed-levers.md``).
+(``docs/explanation/speed-levers.md``).
 """
 
 from __future__ import annotations

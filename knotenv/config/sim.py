@@ -11,7 +11,7 @@ NOSLIP_PHASES = ("always", "pull")
 
 @dataclass
 class SimConfig:
-    """Integrator, solver and contact settings (see docs/numerical-crutches.md)."""
+    """Integrator, solver and contact settings (see docs/explanation/numerical-crutches.md)."""
 
     timestep: float = F(
         1 / 3000,

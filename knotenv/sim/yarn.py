@@ -25,7 +25,7 @@ def segment_lengths(cfg: YarnConfig) -> np.ndarray:
 
     Uniform (``yarn.tail_segments`` 0), or graded: the middle ``yarn.core_length`` split evenly into
     ``segments - 2 * tail_segments`` and each tail evenly into ``tail_segments`` longer ones. Only the core
-    wraps the warps, and a tight wrap needs short chords there (docs/speed-levers.md).
+    wraps the warps, and a tight wrap needs short chords there (docs/explanation/speed-levers.md).
     """
     n, t = cfg.segments, cfg.tail_segments
     if t == 0:
