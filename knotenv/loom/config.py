@@ -149,6 +149,8 @@ class CutterConfig:
 
 @dataclass
 class PatternConfig:
+    """The carpet pattern: colours available and how a built-in motif is fitted to the patch."""
+
     palette_size: int = F(6, 1, 32, "colour tubes in the pile preparation (max colours in one pattern)")
     fit: str = F(
         "sample", doc="how a built-in motif becomes R×K: nearest-neighbour sample or tile", choices=("sample", "tile")
@@ -166,6 +168,8 @@ class LoomRewardConfig:
 
 @dataclass
 class LoomSimConfig:
+    """The mechanism model's step and servos, and what the loom cycle counts and keeps between knots."""
+
     timestep: float = F(5e-4, 1e-5, 5e-3, "mechanism model timestep, s")
     servo_hz: float = F(25.0, 1.0, 200.0, "bandwidth of every mechanism position servo, Hz (gains from the inertia)")
     coupling_hz: float = F(60.0, 1.0, 400.0, "bandwidth of the Geneva pin–slot coupling servo, Hz")

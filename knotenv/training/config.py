@@ -55,14 +55,22 @@ def _check_net_arch(path: str, value) -> tuple[int, ...]:
 class RunSection:
     """What to train, on which env, for how long."""
 
-    algo: str = F("ppo", choices=("ppo", "sac"))
+    algo: str = F(
+        "ppo", choices=("ppo", "sac"), doc="SB3 algorithm: PPO (on-policy) or SAC (off-policy, with a replay buffer)"
+    )
     mode: str = F(
         "residual", doc="residual: correct a scripted base; full: control everything", choices=("residual", "full")
     )
-    env_id: str = F("knotenv/SymmetricKnot-v0", check=_knot_env_id)
+    env_id: str = F(
+        "knotenv/SymmetricKnot-v0",
+        check=_knot_env_id,
+        doc="the knot env to train on: one of the catalog's knot env ids",
+    )
     obs_mode: str = F("state", doc="state vector, images (section pixels) or both", choices=OBS_MODES)
-    randomize: int = F(0, 0, 2, "randomization level of the training env")
-    fidelity: str = F("fast", doc="simulation fidelity used for training", choices=FIDELITIES)
+    randomize: int = F(0, 0, 2, "randomization level of the training env (knotenv.envs.randomize; 0: nominal)")
+    fidelity: str = F(
+        "fast", doc="simulation fidelity of the training env: fast, the one made to train on", choices=FIDELITIES
+    )
     total_timesteps: int = F(20_000, 1, BIG, "env steps over all sub-envs")
     n_envs: int = F(2, 1, 64, "parallel sub-envs")
     vec_env: str = F(
@@ -82,8 +90,14 @@ class RunSection:
     )
     ray_envs_per_actor: int = F(0, 0, 64, "vec_env=ray only: sub-envs per Ray actor; 0 = spread over the cluster CPUs")
     seed: int = F(0, 0, 2**31 - 1, "seeds torch, numpy, the envs and the action spaces")
-    torch_threads: int = F(1, 1, 64, "torch.set_num_threads")
-    device: str = F("cpu", choices=("cpu", "cuda", "auto"))
+    torch_threads: int = F(
+        1, 1, 64, "torch.set_num_threads: 1 is usually fastest for these small networks on shared cores"
+    )
+    device: str = F(
+        "cpu",
+        choices=("cpu", "cuda", "auto"),
+        doc="torch device of the policy: cpu, since the networks are small and the env sets the pace",
+    )
     progress_bar: bool = F(True, doc="tqdm/rich progress bar during learning")
     verbose: int = F(1, 0, 2, "SB3 verbosity")
 
@@ -92,8 +106,17 @@ class RunSection:
 class ResidualSection:
     """``mode: residual`` only: env action = clip(base + scale * a, -1, 1)."""
 
-    base: str = F("scripted-symmetric", check=_base_policy)
-    scale: float = F(0.2, 0.0, 1.0, "largest correction, in normalized action units")
+    base: str = F(
+        "scripted-symmetric",
+        check=_base_policy,
+        doc="the scripted policy that the residual corrects: a scripted knot of the catalog",
+    )
+    scale: float = F(
+        0.2,
+        0.0,
+        1.0,
+        "largest correction, in normalized action units: small, so exploration does not break the base knot",
+    )
 
 
 @dataclass
@@ -107,16 +130,18 @@ class NormalizeSection:
 
 @dataclass
 class PPOSection:
-    learning_rate: float = F(3e-4, 1e-7, 1.0)
-    n_steps: int = F(512, 2, 10**7, "rollout length per sub-env")
-    batch_size: int = F(128, 2, 10**7, "minibatch size (≤ n_steps * n_envs)")
-    n_epochs: int = F(10, 1, 1000)
-    gamma: float = F(0.99, 0.0, 1.0)
-    gae_lambda: float = F(0.95, 0.0, 1.0)
-    clip_range: float = F(0.2, 0.0, 10.0)
-    ent_coef: float = F(0.0, 0.0, 1.0)
-    vf_coef: float = F(0.5, 0.0, 100.0)
-    max_grad_norm: float = F(0.5, 0.0, 1000.0)
+    learning_rate: float = F(3e-4, 1e-7, 1.0, doc="Adam learning rate (SB3's default)")
+    n_steps: int = F(
+        512, 2, 10**7, "rollout length per sub-env, env steps: about one and a half scripted-length episodes"
+    )
+    batch_size: int = F(128, 2, 10**7, "minibatch size, ≤ ppo.n_steps × train.n_envs")
+    n_epochs: int = F(10, 1, 1000, doc="passes over each rollout per update (SB3's default)")
+    gamma: float = F(0.99, 0.0, 1.0, doc="discount per env step of 10 ms: a horizon of about 100 steps, 1 s")
+    gae_lambda: float = F(0.95, 0.0, 1.0, doc="GAE bias–variance trade-off (SB3's default)")
+    clip_range: float = F(0.2, 0.0, 10.0, doc="clip range of the policy ratio (SB3's default)")
+    ent_coef: float = F(0.0, 0.0, 1.0, doc="weight of the entropy bonus (SB3's default)")
+    vf_coef: float = F(0.5, 0.0, 100.0, doc="weight of the value loss (SB3's default)")
+    max_grad_norm: float = F(0.5, 0.0, 1000.0, doc="gradient clipping norm (SB3's default)")
     target_kl: float = F(0.0, 0.0, 10.0, "stop an update's epochs early above this KL; 0 = off")
     log_std_init: float = F(0.0, -10.0, 2.0, "initial log std of the Gaussian policy")
     use_sde: bool = F(False, doc="state-dependent (smooth) exploration noise")
@@ -126,17 +151,17 @@ class PPOSection:
 
 @dataclass
 class SACSection:
-    learning_rate: float = F(3e-4, 1e-7, 1.0)
-    buffer_size: int = F(200_000, 100, 10**8)
+    learning_rate: float = F(3e-4, 1e-7, 1.0, doc="Adam learning rate of actor and critics (SB3's default)")
+    buffer_size: int = F(200_000, 100, 10**8, doc="replay buffer size, transitions")
     learning_starts: int = F(1000, 0, BIG, "env steps of warm-up before updates")
-    batch_size: int = F(256, 1, 10**6)
-    tau: float = F(0.005, 0.0, 1.0)
-    gamma: float = F(0.99, 0.0, 1.0)
+    batch_size: int = F(256, 1, 10**6, doc="minibatch size of each gradient step (SB3's default)")
+    tau: float = F(0.005, 0.0, 1.0, doc="soft-update rate of the target critics (SB3's default)")
+    gamma: float = F(0.99, 0.0, 1.0, doc="discount per env step of 10 ms: a horizon of about 100 steps, 1 s")
     train_freq: int = F(1, 1, 10**6, "env steps (per sub-env) between updates")
     gradient_steps: int = F(1, -1, 10**4, "-1: as many as env steps collected")
     ent_coef_auto: bool = F(True, doc="learn the entropy coefficient")
     ent_coef_init: float = F(0.01, 1e-8, 10.0, "initial (or fixed) entropy coefficient")
-    log_std_init: float = F(-3.0, -10.0, 2.0)
+    log_std_init: float = F(-3.0, -10.0, 2.0, doc="initial log std of the actor: small initial noise (SB3's default)")
     net_arch: tuple = F((256, 256), check=_check_net_arch, doc="hidden layer sizes of the actor and critics")
 
 
@@ -145,7 +170,7 @@ class EvalSection:
     """The periodic EvalCallback: ``eval/success_rate`` in TensorBoard and ``eval/evaluations.npz``."""
 
     freq: int = F(10_000, 0, BIG, "env steps (over all sub-envs) between evaluations; 0 = off")
-    episodes: int = F(4, 1, 10**4)
+    episodes: int = F(4, 1, 10**4, doc="episodes per periodic evaluation")
     n_envs: int = F(
         1,
         1,
@@ -153,9 +178,13 @@ class EvalSection:
         "sub-envs the episodes are shared out over, each in its own process when > 1 (SubprocVecEnv); the "
         "training sub-envs idle while an evaluation runs, so 2 fill 2 cores",
     )
-    fidelity: str = F("fast", choices=FIDELITIES)
+    fidelity: str = F(
+        "fast",
+        choices=FIDELITIES,
+        doc="fidelity of the periodic evaluation: fast, like the training env, so it is cheap",
+    )
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
-    deterministic: bool = F(True)
+    deterministic: bool = F(True, doc="evaluate the mean action, without exploration noise")
     at_start: bool = F(True, doc="also evaluate the untrained policy at step 0")
 
 
@@ -169,11 +198,15 @@ class FinalEvalSection:
     """The harness run at the end (``knotenv.cli.evaluate``): trained policy vs. baseline, written to eval.json."""
 
     episodes: int = F(20, 0, 10**5, "episodes per policy; 0 = skip")
-    fidelity: str = F("standard", choices=FIDELITIES)
+    fidelity: str = F(
+        "standard", choices=FIDELITIES, doc="fidelity of the final evaluation: standard, the one that judges a knot"
+    )
     transfer: bool = F(True, doc="also evaluate at train.fidelity and report the transfer gap")
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     seed: int = F(10_000, 0, 2**31 - 1, "evaluation seed (disjoint from training seeds)")
-    baseline: str = F("scripted-symmetric", check=_baseline)
+    baseline: str = F(
+        "scripted-symmetric", check=_baseline, doc="policy evaluated beside the trained one: a built-in policy, or none"
+    )
     workers: int = F(
         0,
         0,
