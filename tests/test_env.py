@@ -82,7 +82,7 @@ def test_bad_actions_are_refused(env, bad):
 
 def test_bad_make_arguments_are_refused():
     with pytest.raises(ValueError, match="randomize"):
-        gym.make("knotenv/SymmetricKnot-v0", randomize=3)
+        gym.make("knotenv/SymmetricKnot-v0", randomize=4)
     from knotenv.config import ConfigError
 
     with pytest.raises(ConfigError, match="warp.tension"):

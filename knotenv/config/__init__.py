@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from knotenv.config.episode import DisturbConfig, StartConfig
 from knotenv.config.scene import FellConfig, WarpConfig, YarnConfig
 from knotenv.config.sim import NOSLIP_PHASES, SimConfig
 from knotenv.config.task import ACTION_MODES, ActionConfig, TaskConfig
@@ -45,6 +46,8 @@ class KnotEnvConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     action: ActionConfig = field(default_factory=ActionConfig)
+    start: StartConfig = field(default_factory=StartConfig)
+    disturb: DisturbConfig = field(default_factory=DisturbConfig)
 
 
 # The "fast" fidelity, the one policies train on: the same knot, scene and task on a coarser, cheaper model. Its

@@ -6,11 +6,22 @@ from dataclasses import dataclass
 
 from knotenv.configtree import ConfigError, F
 from knotenv.knots import catalog
+from knotenv.knots.stages import all_stage_names
 
 
 def _catalogued_knot(path: str, value):
     if value not in catalog.names():
         raise ConfigError(f"{path}={value!r} is not allowed; choose one of {catalog.names()}")
+    return value
+
+
+REWARD_MODES = ("dense", "staged", "sparse")
+HOLD_TEST_CHOICES = ("catalog", *catalog.HOLD_TESTS, "both")  # task.hold_test
+
+
+def _known_stage(path: str, value):
+    if value not in all_stage_names():
+        raise ConfigError(f"{path}={value!r} is not allowed; choose one of {list(all_stage_names())}")
     return value
 
 
@@ -48,6 +59,13 @@ class TaskConfig:
         0.2, 0.02, 2.0, "time the env gives the weaver to move clear and the knot to settle before the pull, s"
     )
     seat_tolerance: float = F(2e-3, 1e-4, 0.02, "pull test: largest knot displacement over both pulls, m")
+    hold_test: str = F(
+        "catalog",
+        choices=HOLD_TEST_CHOICES,
+        doc="which hold test judges the knot: 'catalog' the one its catalog entry names (symmetric: bare, "
+        "asymmetric: woven), 'bare' the pulls alone, 'woven' the next weft beaten over the knot first, 'both' "
+        "runs both (the catalog's decides success; info['hold_tests'] has each; knotenv/knots/hold_tests.py)",
+    )
     max_gap: float = F(3e-4, 0.0, 5e-3, "a verified knot is tight: largest yarn–warp gap at its crossings, m")
     knot_check_every: int = F(
         16,
@@ -72,6 +90,19 @@ class TaskConfig:
     learning_obs: bool = F(
         False, doc="append ctrl_target, ends_to_grippers and ends_to_gap to the observation (for learned policies)"
     )
+    goal_stage: str = F(
+        "holds",
+        check=_known_stage,
+        doc="the stage of the task ladder (knotenv.knots.stages) whose predicate ends the episode with success; "
+        "'holds' (the last stage of every knot): the verified knot",
+    )
+    reward_mode: str = F(
+        "dense",
+        choices=REWARD_MODES,
+        doc="'dense': progress, success, tension, action and failure terms; 'staged': w_stage per ladder stage "
+        "first reached instead of progress; 'sparse': the success term alone (knotenv.envs.rewards)",
+    )
+    w_stage: float = F(1.0, 0.0, 1000.0, "reward weight (reward_mode 'staged'): bonus per ladder stage first reached")
 
 
 ACTION_MODES = ("absolute", "delta")

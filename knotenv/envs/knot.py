@@ -23,7 +23,6 @@ replace the episode's own draw of the pitch, the warp offsets and the tensions.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -35,25 +34,25 @@ from knotenv.envs import observation, warp_sheet
 from knotenv.envs import pixels as pixel_hook
 from knotenv.envs import randomize as rnd
 from knotenv.envs.actions import ActionMap
+from knotenv.envs.demo_start import DEMO_OPTIONS, DemoStart
+from knotenv.envs.disturb import Disturbance
+from knotenv.envs.knot_checks import DROP_DISTANCE, KNOT_RADIUS, LOOSE_TIME, SETTLE_TIME, KnotChecks
 from knotenv.envs.rewards import potential, reward_terms
-from knotenv.envs.weaver_clear import move_weaver_clear
-from knotenv.knots import catalog
+from knotenv.knots import catalog, stages
 from knotenv.knots.catalog import KnotSpec
-from knotenv.knots.pulltest import CLEARANCE, PullResult, pull_test, weaver_clearance
-from knotenv.knots.state import KnotState, knot_gap, knot_wraps, observe_knot, with_wraps
+from knotenv.knots.hold_tests import tests_to_run
 from knotenv.sim import neighbour_knot
 from knotenv.sim.actuators import Actuator, from_action, to_action
 from knotenv.sim.fast import clip
 from knotenv.sim.scene import GRASPS
 from knotenv.sim.simulator import Simulator
 
-SETTLE_TIME = 0.06  # s the released, seated knot must stay so before the pull test
-KNOT_RADIUS = 2.5e-3  # m: yarn within this xy distance of a target warp belongs to the knot
-DROP_DISTANCE = 0.03  # m: a yarn point this far from the knot site means the yarn is lost
-LOOSE_TIME = 0.3  # s a yarn may lie released and unknotted before the episode fails
 # reset(options=...): the previous knot of the row and its colour (the loom's neighbour knot), and the loom's
-# warps at this pair (a knotenv.envs.warp_sheet.WarpWindow: pitch, per-warp offsets and tensions)
-RESET_OPTIONS = ("neighbour_knot", "neighbour_rgba", "warps")
+# warps at this pair (a knotenv.envs.warp_sheet.WarpWindow: pitch, per-warp offsets and tensions); then the start
+# from a demonstration state (knotenv.envs.demo_start: "start", "stage", "demo", "step")
+LOOM_OPTIONS = ("neighbour_knot", "neighbour_rgba", "warps")
+RESET_OPTIONS = LOOM_OPTIONS + DEMO_OPTIONS
+__all__ = ["DROP_DISTANCE", "KNOT_RADIUS", "LOOSE_TIME", "RESET_OPTIONS", "SETTLE_TIME", "KnotEnv", "knot_task"]
 
 
 def knot_task(env) -> KnotEnv:
@@ -62,7 +61,7 @@ def knot_task(env) -> KnotEnv:
     return getattr(u, "knot_task", u)
 
 
-class KnotEnv(gym.Env):
+class KnotEnv(KnotChecks, DemoStart, gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     # Called with the simulator during the pull test (``pull_test(on_step=...)``); a recorder sets it to
     # log the pull, which happens inside one env step. It must only read the simulation.
@@ -79,6 +78,7 @@ class KnotEnv(gym.Env):
         obs_mode: str = "state",
         pixels: Any = None,
         action_mode: str | None = None,
+        goal_stage: str | None = None,
     ):
         if randomize not in rnd.LEVELS:
             raise ValueError(f"randomize={randomize!r} is not allowed; choose one of {sorted(rnd.LEVELS)}")
@@ -91,12 +91,21 @@ class KnotEnv(gym.Env):
             if action_mode not in ACTION_MODES:
                 raise ValueError(f"action_mode={action_mode!r} is not allowed; choose one of {list(ACTION_MODES)}")
             self.base_cfg.action.mode = action_mode
+        if goal_stage is not None:  # the kwarg (the ladder's env ids) overrides task.goal_stage
+            self.base_cfg.task.goal_stage = goal_stage
+        self.stage_names = stages.stage_names(self.knot)
+        self.goal_index = stages.stage_index(self.knot, self.base_cfg.task.goal_stage)  # ValueError naming the stages
+        # the hold tests the released knot runs, and the one that decides (knotenv.knots.hold_tests.tests_to_run)
+        self.hold_tests, self.hold_test = tests_to_run(self.base_cfg.task.hold_test, self.knot.hold_test)
+        if self.base_cfg.task.hold_test == "catalog":
+            self.base_cfg.task.hold_test = self.hold_test  # resolved: the scene builds the weft for a woven test
         self.randomize = randomize
         self.fidelity = fidelity
         self.render_mode = render_mode
         self.camera = camera
         self._renderer = None
         self._knot_site, self._knot_site_z = None, None
+        self._disturb = None  # level 3's disturbances of the episode (knotenv.envs.disturb), set at reset
         self.cfg = self.base_cfg
         self.sim = Simulator(self.cfg)
         t = self.cfg.task
@@ -161,6 +170,8 @@ class KnotEnv(gym.Env):
             raise ValueError(f"unknown reset options {unknown}; allowed: {', '.join(RESET_OPTIONS)}")
         if opts.get("neighbour_knot") is not None and not self.base_cfg.fell.neighbour_knot:
             raise ValueError("options['neighbour_knot'] needs a scene built with fell.neighbour_knot=True")
+        if self._demo_start_wanted(opts):  # a stored demonstration state (DemoStart) instead of the presented pile
+            return self._emit(self._reset_from_demo(opts), reset=True), self._info(unstable=False)
         cfg, pose = rnd.sample(self.base_cfg, self.randomize, self.np_random)
         window = opts.get("warps")
         if window is not None:  # the loom's warps at this pair replace the env's own pitch, offsets, tensions
@@ -175,6 +186,12 @@ class KnotEnv(gym.Env):
         self.actions = ActionMap(self.actuators, self.cfg.action, self.dt)
         left = -2.0 * self.cfg.warp.pitch if window is None else window.left_pair_x
         self._place_neighbour(opts.get("neighbour_knot"), opts.get("neighbour_rgba"), left)
+        self._new_episode()
+        return self._emit(self._obs(), reset=True), self._info(unstable=False)
+
+    def _new_episode(self):
+        """The episode's bookkeeping at its start, from the simulator's state now (a demo start then overwrites
+        what it stored: :meth:`DemoStart._restore_book`)."""
         self._capture()
         self._knot = self._observe_knot()
         self._since_check = 0
@@ -187,7 +204,31 @@ class KnotEnv(gym.Env):
         self._pull_start = None
         self._gap_at_pull = float("nan")
         self._failure = None
-        return self._emit(self._obs(), reset=True), self._info(unstable=False)
+        self._hold_results = {}  # each hold test that ran (knotenv.knots.hold_tests.hold_summary)
+        self.demo_start = None  # where a demo start began: {"demo", "step", "row"} (DemoStart); None: a reset
+        level3 = rnd.disturbed(self.randomize)
+        self._disturb = (
+            Disturbance(self.cfg.disturb, self.sim, self.actions, self._snap, self.np_random) if level3 else None
+        )
+        self._stages = self._stage_preds(False)
+        self._reached = stages.highest(self._stages)
+
+    def _stage_preds(self, success: bool) -> dict[str, bool]:
+        """Each ladder stage's predicate now (:func:`knotenv.knots.stages.predicates`); ``success``: the episode
+        succeeded this step (every stage up to the goal holds; a verified knot passes all)."""
+        t = self.cfg.task
+        goal_holds = self.goal_index == len(self.stage_names) - 1
+        preds = stages.predicates(
+            self.knot,
+            self._knot,
+            gap=self._info_gap(),
+            max_gap=t.max_gap,
+            seated_height=t.seated_height,
+            verified=success and goal_holds,
+        )
+        if success and not goal_holds:
+            preds.update(dict.fromkeys(self.stage_names[: self.goal_index + 1], True))
+        return preds
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
@@ -198,6 +239,8 @@ class KnotEnv(gym.Env):
                 raise ValueError(f"action must be finite, got {a}")
             raise ValueError(f"action must lie in [-1, 1], got min {a.min():.3g} max {a.max():.3g}")
         ctrl = self.actions.ctrl(clip(a, -1.0, 1.0))
+        if self._disturb is not None:  # level 3: the drives get the targets of delay_steps steps earlier
+            ctrl = self._disturb.delayed(ctrl)
         self.sim.set_ctrl(ctrl)
         ok = self.sim.step()
         task = self.cfg.task
@@ -209,12 +252,16 @@ class KnotEnv(gym.Env):
         else:
             self._capture()
             flags = self._snap["flags"]
+            if self._disturb is not None:  # level 3: a grasp that just closed may hold the yarn slipped
+                self._disturb.slip(self.sim, flags)
             self._refresh_knot(full=not self._snap["held"])
             if self._first_grasp is None and (flags[_GRASP_L] or flags[_GRASP_R]):
                 self._first_grasp = self._snap["time"]
             self._failure = self._check_failure()
             if self._failure:
                 terminated = True
+            elif self.goal_index < len(self.stage_names) - 1 and self._stage_preds(False)[self.cfg.task.goal_stage]:
+                success = terminated = True  # a ladder task: its goal stage holds (no pull test)
             elif self._ready_for_pull():
                 res = self._clear_and_pull()
                 self._pull = res
@@ -245,6 +292,9 @@ class KnotEnv(gym.Env):
         phi = potential(self._knot.knot_class, self._knot.wraps, seated, task)
         if unstable:
             phi = self._phi
+        else:
+            self._stages = self._stage_preds(success)
+        prev, self._reached = self._reached, max(self._reached, stages.highest(self._stages))
         terms = reward_terms(
             task,
             phi=phi,
@@ -254,6 +304,7 @@ class KnotEnv(gym.Env):
             max_tension=self._snap["max_tension"] if not unstable else None,
             nominal_tension=self.cfg.warp.tension,
             action=a,
+            new_stages=self._reached - prev - (prev <= self.goal_index < self._reached),  # the goal: success's
         )
         self._phi = phi
         reward = float(sum(terms.values()))
@@ -298,122 +349,12 @@ class KnotEnv(gym.Env):
             "time": s.time,  # sim time, s
         }
 
-    def _observe_knot(self) -> KnotState:
-        w = self._snap["warps"]
-        tl, tr = self.sim.target_warps
-        return observe_knot(self._snap["yarn"], w[tl], w[tr], self.cfg.fell.z_top, KNOT_RADIUS)
-
-    def _refresh_knot(self, full: bool):
-        """This step's knot state: observed whole if ``full`` or on every ``task.knot_check_every``-th step,
-        else only its wraps (the observation's), the rest kept from the last whole observation.
-
-        ``full`` whenever the yarn is free: the pull-readiness and release checks read the class and height, so
-        the terminations and (through the wraps) the observation never wait for a check; only the reward's
-        potential and the info's class, word, tails, height and gap may lag, by fewer than k steps.
-        """
-        self._since_check += 1
-        if full or self._since_check >= self.cfg.task.knot_check_every:
-            self._since_check = 0
-            self._knot = self._observe_knot()
-            self._gap = self._current_gap()
-            return
-        w = self._snap["warps"]
-        tl, tr = self.sim.target_warps
-        self._knot = with_wraps(self._knot, knot_wraps(self._snap["yarn"], w[tl], w[tr]))
-
-    def _current_gap(self) -> float | None:
-        """The knot's gap now, or None while the yarn has no knot class (no knot, no gap to judge)."""
-        return None if self._knot.knot_class == "none" else float(self._knot_gap())
-
-    def _info_gap(self) -> float | None:
-        """``info["knot_gap"]``: the gap at the pull test's start once it ran; before, the gap at the last whole
-        knot observation (:meth:`_refresh_knot`), or None while the yarn has no knot class."""
-        if self._pull is not None:
-            return float(self._gap_at_pull)
-        return self._gap
-
-    def _knot_gap(self) -> float:
-        """Largest yarn–warp surface gap at the knot's crossings (NaN without a crossing), m."""
-        w = self._snap["warps"]
-        tl, tr = self.sim.target_warps
-        c = self.cfg
-        k = self._knot  # observed from the same snapshot, except after the pull test (its own last state)
-        span = k.span if k is not None and self._pull is None else None
-        return knot_gap(self._snap["yarn"], w[tl], w[tr], c.yarn.radius, c.warp.radius, span=span)
-
-    def _check_failure(self) -> str | None:
-        snap = self._snap
-        d = snap["yarn"] - self.knot_site
-        d *= d
-        if np.maximum.reduce(np.add.reduce(d, axis=1)) > DROP_DISTANCE**2:  # (np.max, np.sum without their wrappers)
-            return "yarn dropped"
-        if snap["max_tension"] > self.cfg.warp.break_tension:
-            return "warp tension over break limit"
-        if self._first_grasp is not None and not snap["held"] and self._knot.knot_class == "none":
-            if self._loose_since is None:
-                self._loose_since = snap["time"]
-            elif snap["time"] - self._loose_since >= LOOSE_TIME:
-                return "released without a knot"
-        else:
-            self._loose_since = None
-        return None
-
-    def _ready_for_pull(self) -> bool:
-        """Released (no grasp, no handler), knotted and seated for SETTLE_TIME."""
-        if self._snap["held"] or self._first_grasp is None:
-            self._released_since = None
-            return False
-        if self._knot.knot_class == "none" or self._knot.height >= self.cfg.task.seated_height:
-            self._released_since = None
-            return False
-        if self._released_since is None:
-            self._released_since = self._snap["time"]
-        return self._snap["time"] - self._released_since >= SETTLE_TIME
-
-    def _clear_and_pull(self) -> PullResult:
-        """Move the weaver clear of the knot (lift the arm, retract the tools), let it settle, then pull.
-
-        The pull test measures only the knot: it runs only if no grasp or handler is on and no weaver
-        geom is within ``CLEARANCE`` of the yarn; otherwise the knot fails with that reason.
-        """
-        sim, task = self.sim, self.cfg.task
-        t0 = sim.time
-        self._pull_start = t0
-        sim.noslip(True)  # from here on the released knot must not creep (sim.noslip_phase)
-        ok = move_weaver_clear(sim, self.actuators, task)
-        self._capture()
-        if ok:
-            self._knot = self._observe_knot()
-        self._gap_at_pull = self._knot_gap() if ok else float("nan")
-        reason = None
-        if not ok:
-            reason = "unstable"
-        elif self._snap["held"]:
-            reason = "a grasp or handler is still on"
-        elif weaver_clearance(sim) < CLEARANCE:
-            reason = f"weaver not clear of the yarn ({weaver_clearance(sim) * 1e3:.2f} mm < {CLEARANCE * 1e3:.1f} mm)"
-        elif self._knot.knot_class == "none":
-            reason = "no knot left once the weaver moved clear"
-        if reason is not None:
-            k = self._knot
-            return PullResult(False, k.knot_class, k.knot_class, 0.0, not ok, k, reason, (), sim.time - t0)
-        sim.neighbour_knot_contacts(False)  # the pull test judges the knot on its warps alone
-        res = pull_test(
-            sim,
-            task.pull_force,
-            task.pull_duration,
-            task.seat_tolerance,
-            KNOT_RADIUS,
-            ramp=task.pull_ramp,
-            seated_height=task.seated_height,
-            max_creep=task.pull_max_creep,
-            on_step=self.pull_hook,
-        )
-        return dataclasses.replace(res, duration=sim.time - t0)
-
     def _obs(self) -> np.ndarray:
         wraps = self._knot.wraps
-        return observation.state_vector(self.sim, self._snap, wraps, self.cfg.task, self.knot_site, self.actions)
+        obs = observation.state_vector(self.sim, self._snap, wraps, self.cfg.task, self.knot_site, self.actions)
+        if self._disturb is not None:  # level 3: the keypoints as a vision tracker would report them
+            self._disturb.noisy_keypoints(obs, self.obs_layout)
+        return obs
 
     def _emit(self, state: np.ndarray, reset: bool = False):
         """The observation in ``obs_mode``: the state vector, or camera images with or instead of it."""
@@ -422,30 +363,6 @@ class KnotEnv(gym.Env):
     def decode_obs(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """Named observation fields in SI units (positions in world metres)."""
         return observation.decode(obs, self.obs_layout, self.sim, self.knot_site, self.cfg.task.time_limit)
-
-    def _info(self, unstable: bool) -> dict:
-        k = self._knot
-        holds = None if self._pull is None else bool(self._pull.holds)
-        knot_time = None
-        if self._pull is not None and self._first_grasp is not None:
-            knot_time = self._pull_start - self._first_grasp
-        return {
-            "knot_class": k.knot_class,
-            "word": list(k.word),
-            "wraps": tuple(map(float, k.wraps)),
-            "tails_between": bool(k.tails_between),
-            "knot_holds": holds,
-            "knot_height": float(k.height),
-            "knot_gap": self._info_gap(),
-            "is_success": False,
-            "unstable": bool(unstable),
-            "sim_time": float(self.sim.time),
-            "knot_time": knot_time,
-            "pull_time": None if self._pull is None else float(self._pull.duration),
-            "pull_reason": None if self._pull is None else self._pull.reason,
-            "warp_pitch": float(self.cfg.warp.pitch),
-            "warp_tension": [self._snap["tensions"][k] for k in self.sim.target_warps] if not unstable else [],
-        }
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -1,4 +1,5 @@
-"""Randomization levels 0 (nominal), 1 (a well-kept loom) and 2 (a worn loom), sampled from the env's RNG.
+"""Randomization levels 0 (nominal), 1 (a well-kept loom), 2 (a worn loom) and 3 (a worn loom seen and driven
+through a real cell's sensors and drives), sampled from the env's RNG.
 
 Each level is a table of real tolerances; a sample perturbs a copy of the config and gives a
 :class:`~knotenv.sim.scene.ScenePose`. All draws are uniform:
@@ -22,6 +23,10 @@ Sources. The level-1 numbers are the tolerances of a well-kept hand-knotting loo
 dry wool-on-textile band of Morton & Hearle, *Physical Properties of Textile Fibres* (4th ed., 2008,
 §25.5, Table 25.8: 0.3 with the scales to 0.5 against, up to 0.6–0.8 on swollen surfaces); EI spans
 the 0.1–1 cN·mm² measured for wool yarns (docs/model.md). Nominal values: ``knotenv/config.py``.
+
+Level 3 is level 2's tolerances plus the disturbances of :mod:`knotenv.envs.disturb`: Gaussian noise on the
+observed yarn and warp keypoints, an actuator delay and yarn slip in a closing grasp (``disturb.*`` in
+``knotenv.config.episode``, with their sources). Their draws come from the env's RNG during the episode.
 """
 
 from __future__ import annotations
@@ -53,6 +58,13 @@ LEVELS = {
     1: Ranges(0.04, 0.1e-3, (13 / 15, 17 / 15), (0.9, 1.1), 1.5, (0.4, 0.7), 0.2e-3, 3.0),
     2: Ranges(0.08, 0.2e-3, (11 / 15, 19 / 15), (0.8, 1.2), 2.25, (0.35, 0.8), 0.4e-3, 6.0),
 }
+LEVELS[3] = LEVELS[2]  # level 3: level 2's tolerances, and the disturbances (disturbed)
+DISTURBED = frozenset({3})
+
+
+def disturbed(level: int) -> bool:
+    """Whether ``level`` adds the sensing and drive disturbances of :mod:`knotenv.envs.disturb`."""
+    return level in DISTURBED
 
 
 def sample(cfg: KnotEnvConfig, level: int, rng: np.random.Generator) -> tuple[KnotEnvConfig, ScenePose]:

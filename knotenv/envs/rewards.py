@@ -9,6 +9,10 @@ Every weighted term is reported in ``info["reward_terms"]``; their sum is the re
 * ``tension``: penalty on warp over-tension, relative to the configured tension.
 * ``action``: penalty on the mean squared action.
 * ``failure``: once, on an unrecoverable failure (yarn dropped, warp break, instability).
+
+``task.reward_mode`` picks the terms: ``dense`` (default) all of the above; ``staged`` replaces ``progress`` by
+``stage``: ``w_stage`` for each stage of the task ladder (:mod:`knotenv.knots.stages`) first reached this step,
+the goal stage excepted (``success`` rewards it); ``sparse`` keeps ``success`` alone.
 """
 
 from __future__ import annotations
@@ -37,13 +41,19 @@ def reward_terms(
     max_tension: float | None,
     nominal_tension: float,
     action: np.ndarray,
+    new_stages: int = 0,
 ) -> dict[str, float]:
-    """The weighted terms; ``max_tension``: the highest warp tension now, N (None: no tensions, no penalty)."""
+    """The weighted terms of ``cfg.reward_mode``; ``max_tension``: the highest warp tension now, N (None: no
+    tensions, no penalty); ``new_stages``: how many ladder stages (not the goal) were first reached this step."""
+    mode = cfg.reward_mode
+    if mode == "sparse":
+        return {"success": cfg.w_success * float(success)}
     # (the largest excess is the largest tension's: subtracting is monotone, so the same bits as over every warp;
     # add.reduce: np.mean's numbers without its wrapper, every step)
     over = 0.0 if max_tension is None else max(max_tension - nominal_tension, 0.0) / nominal_tension
+    first = {"stage": cfg.w_stage * new_stages} if mode == "staged" else {"progress": cfg.w_progress * (phi - phi_prev)}
     return {
-        "progress": cfg.w_progress * (phi - phi_prev),
+        **first,
         "success": cfg.w_success * float(success),
         "tension": -cfg.w_tension * over,
         "action": -cfg.w_action * float(np.add.reduce(np.square(action), axis=None) / action.size),
