@@ -125,7 +125,7 @@ def test_scripted_plan_replays_in_delta_mode():
     absolute = make("absolute")
     ref = run_episode(absolute, load_policy("scripted-symmetric", absolute), seed=0)
     env = make("delta")
-    ep = run_episode(env, DeltaFromAbsolute(load_policy("scripted-symmetric", env), env), seed=0)
+    ep = run_episode(env, DeltaFromAbsolute(load_policy("scripted-symmetric", env), knot_task(env)), seed=0)
     assert ep.info["knot_holds"] is not None  # the pull test ran: the plan tied a knot the env would test
     assert (ep.steps, ep.success, ep.info["failure_reason"]) == (ref.steps, ref.success, ref.info["failure_reason"])
 

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+import knotenv.cli.evaluate as cli
 import knotenv.eval.harness as ev
 from knotenv.eval.episode import run_episode
 from knotenv.eval.stats import summarize, wilson_interval
@@ -219,7 +220,7 @@ def no_episodes(monkeypatch):
     "kwargs,match",
     [
         ({"episodes": 0}, "episodes"),
-        ({"randomize": 3}, "randomize"),
+        ({"randomize": 99}, "randomize"),
         ({"fidelity": "ultra"}, "fidelity"),
         ({"specs": ["nope"]}, "scripted-symmetric"),
         ({"specs": ["missing_model.zip"]}, "no such file"),
@@ -247,10 +248,10 @@ def test_bad_input_raises_before_any_episode(no_episodes, kwargs, match):
 
 
 def test_cli_bad_input_exits_with_message(no_episodes, capsys):
-    assert ev.main(["--policy", "nope", "--no-progress"]) == 2
+    assert cli.main(["--policy", "nope", "--no-progress"]) == 2
     assert "scripted-symmetric" in capsys.readouterr().err
-    assert ev.main(["--episodes", "0", "--no-progress"]) == 2
-    assert ev.main(["--no-progress", "warp.no_such_field=1"]) == 2
+    assert cli.main(["--episodes", "0", "--no-progress"]) == 2
+    assert cli.main(["--no-progress", "warp.no_such_field=1"]) == 2
 
 
 def test_load_policy_unknown_spec_names_allowed_values():
@@ -484,3 +485,52 @@ def test_a_loose_knot_is_reported_as_too_loose_end_to_end():
     # the record carries the gap the reason names, and the summary's median is that one knot's gap
     assert f["knot_gap_measured"] == 1 and ep["knot_gap"] == f["knot_gap_median"] > 0.3e-3
     assert reason == f"knot too loose: gap {1e3 * ep['knot_gap']:.2f} mm > 0.30 mm"
+
+
+# ---------------------------------------------------------------------- executors picked by name
+def test_ray_hands_the_episodes_to_the_executor_registered_under_that_name(monkeypatch):
+    """The harness never imports Ray's module: it asks the registry for the executor called ``ray``."""
+    from knotenv.eval import executors
+
+    calls = []
+
+    def run(specs, env_id, episodes, seed, randomize, fidelity, config, *, address, workers, progress):
+        calls.append((list(specs), address, workers))
+        figures = {s: ev.evaluate_policy(s, env_id, episodes, seed, randomize, fidelity, config, False) for s in specs}
+        return figures, {"workers": workers, "retried_episodes": 0}
+
+    def check(address):
+        if address == "nowhere":
+            raise ValueError("ray address 'nowhere' is not allowed")
+
+    monkeypatch.setattr(executors, "_REGISTRY", {})
+    executors.register_executor(executors.Executor("ray", check, run))
+    kw = {"episodes": 2, "seed": 4, "fidelity": "fast", "config": SHORT, "progress": False, "console": quiet()}
+    elsewhere = ev.evaluate(["random"], ENV, ray="somewhere:1", workers=3, **kw)
+    assert calls == [(["random"], "somewhere:1", 3)]
+    here = ev.evaluate(["random"], ENV, **kw)
+    strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in here["policies"]["random"]["per_episode"]]
+    assert strip == [
+        {k: v for k, v in r.items() if k != "wall_time"} for r in elsewhere["policies"]["random"]["per_episode"]
+    ]
+    with pytest.raises(ValueError, match="'nowhere' is not allowed"):
+        ev.evaluate(["random"], ENV, ray="nowhere", **kw)
+    assert len(calls) == 1  # the address was refused before any episode
+
+
+def test_an_unknown_executor_is_refused_with_the_known_names(monkeypatch):
+    from knotenv.eval import executors
+
+    with pytest.raises(ValueError, match=r"no evaluation executor 'carrier-pigeon' \(known: \[.*'ray'.*\]\)"):
+        executors.get_executor("carrier-pigeon")
+
+
+def test_the_ray_executor_is_found_through_its_entry_point():
+    """pyproject.toml declares it; loading the entry point imports knotenv.distributed.ray_eval, which registers it."""
+    from importlib.metadata import entry_points
+
+    from knotenv.eval.executors import GROUP, get_executor
+
+    (ep,) = entry_points(group=GROUP, name="ray")
+    assert ep.value == "knotenv.distributed.ray_eval:EXECUTOR"
+    assert get_executor("ray") is ep.load()

@@ -12,6 +12,7 @@ import json
 import pytest
 from rich.console import Console
 
+import knotenv.cli.evaluate as cli
 import knotenv.eval.harness as ev
 
 ENV = "knotenv/SymmetricKnot-v0"
@@ -55,7 +56,7 @@ def test_cli_ray_matches_serial_and_keeps_schema(ray_local, serial, tmp_path, ca
     out = tmp_path / "ray.json"
     argv = ["--episodes", "4", "--seed", "3", "--randomize", "2", "--fidelity", "fast", "--json", str(out)]
     argv += [x for s in SPECS for x in ("--policy", s)] + ["task.time_limit=0.5", "--no-progress"]
-    assert ev.main(argv + ["--ray", "--workers", "2"]) == 0
+    assert cli.main(argv + ["--ray", "--workers", "2"]) == 0
     assert "ray: 2 workers, 0 episodes retried" in capsys.readouterr().out
     rep = json.loads(out.read_text())
     assert set(rep) == set(serial)
@@ -137,7 +138,7 @@ def test_more_workers_than_cluster_cpus_is_refused(ray_local):
     ],
 )
 def test_bad_ray_arguments_fail_before_any_episode(argv, msg, capsys):
-    assert ev.main(["--episodes", "1", *argv]) == 2
+    assert cli.main(["--episodes", "1", *argv]) == 2
     assert msg in capsys.readouterr().err
 
 

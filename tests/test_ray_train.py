@@ -147,7 +147,7 @@ def test_final_eval_workers_take_the_ray_address():
 
 def test_bytes_per_step_are_the_obs_and_action_sizes():
     """The figures docs/scaling.md quotes: 88 float32 observations, 12 float32 actions, about 1 kB back."""
-    from knotenv.distributed.bench_ray import bytes_per_step
+    from knotenv.bench.ray_scaling import bytes_per_step
 
     b = bytes_per_step()
     assert (b["obs_shape"], b["obs_dtype"], b["obs_raw_bytes"], b["action_raw_bytes"]) == ([88], "float32", 352, 48)

@@ -50,8 +50,7 @@ def test_non_loopback_bind_warns_and_bad_address_names_the_option():
 
 def test_every_rerun_cli_takes_rerun_bind(monkeypatch):
     import train
-    from knotenv.cli import weave
-    from knotenv.eval import harness as evaluate
+    from knotenv.cli import evaluate, weave
 
     assert evaluate.build_parser().parse_args(["--rerun-bind", "0.0.0.0"]).rerun_bind == "0.0.0.0"
     assert weave.parse_args(["--rerun-bind", "::"]).rerun_bind == "::"

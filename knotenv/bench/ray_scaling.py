@@ -1,6 +1,6 @@
 """What Ray costs and gives on this machine, measured in one run (figures for docs/scaling.md).
 
-    python -m knotenv.distributed.bench_ray --episodes 8 --repeats 3 --steps 6144 --json docs/results/ray_bench.json
+    python -m knotenv.bench.ray_scaling --episodes 8 --repeats 3 --steps 6144 --json docs/results/ray_bench.json
 
 1. Evaluation: the scripted symmetric knot, ``--episodes`` full episodes at randomize 2 and fast
    fidelity, serially, then on 1 and 2 Ray workers (same seeds; the per-episode results are checked to
@@ -22,7 +22,6 @@ per env step are reported too: they do not depend on how the scheduler shares th
 
 from __future__ import annotations
 
-import argparse
 import io
 import os
 import pickle
@@ -218,24 +217,29 @@ def bytes_per_step() -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.distributed.bench_ray", description=__doc__.split("\n\n")[0])
+    from knotenv.cli.common import add_ray_argument, fail, make_parser
+
+    p = make_parser("python -m knotenv.bench.ray_scaling", __doc__)
     p.add_argument("--episodes", type=int, default=8)
     p.add_argument("--repeats", type=int, default=3, help="interleaved serial / 1 / 2 worker rounds (median ratios)")
     p.add_argument("--steps", type=int, default=2048, help="training env steps per vec env kind")
     p.add_argument("--step-steps", type=int, default=300, help="raw stepping: steps per env")
     p.add_argument("--json", metavar="OUT")
+    add_ray_argument(p, "the Ray runtime to measure (default: one started on this machine)")
     args = p.parse_args(argv)
     import tempfile
 
-    import ray
-
     from knotenv.atomic import write_json_atomic
+    from knotenv.distributed import LOCAL, NoRayCluster, connect
     from knotenv.machine import machine_info
 
     t0 = time.perf_counter()
-    ray.init(include_dashboard=False, log_to_driver=False)
+    try:
+        ray = connect(args.ray or LOCAL)
+    except NoRayCluster as e:
+        return fail("ray_scaling: error", e.line("`--ray` alone"), 1)
     report = {
-        "command": "python -m knotenv.distributed.bench_ray " + " ".join(argv or __import__("sys").argv[1:]),
+        "command": "python -m knotenv.bench.ray_scaling " + " ".join(argv or __import__("sys").argv[1:]),
         "machine": machine_info(),
         "ray": ray.__version__,
         "ray_init_s": time.perf_counter() - t0,

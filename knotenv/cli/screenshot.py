@@ -1,6 +1,6 @@
 """A screenshot of a recorded episode in the real Rerun viewer (native, headless under Xvfb).
 
-    MUJOCO_GL=egl python -m knotenv.viz.screenshot --out docs/rerun_frame.png
+    MUJOCO_GL=egl python -m knotenv.cli.screenshot --out docs/rerun_frame.png
 
 Records the scripted symmetric episode (``python -m knotenv.cli.demo --rerun``, seed 0, standard
 fidelity) to a temporary ``.rrd``, opens it in the native viewer with its default blueprint and
@@ -73,7 +73,7 @@ def screenshot(rrd: str, out: str, window: str = "1600x1000", width: int = 1600,
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.viz.screenshot", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.screenshot", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", default="docs/rerun_frame.png")
     p.add_argument("--rrd", default=None, help="an existing recording (default: record the demo episode)")
     p.add_argument("--seed", type=int, default=0)

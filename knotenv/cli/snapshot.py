@@ -1,6 +1,6 @@
 """Render ``docs/rerun_frame.png``: one moment of a recorded episode, drawn from the ``.rrd``.
 
-    MUJOCO_GL=egl python -m knotenv.viz.snapshot --out docs/rerun_frame.png --step 70
+    MUJOCO_GL=egl python -m knotenv.cli.snapshot --out docs/rerun_frame.png --step 70
 
 Records a scripted symmetric episode to a temporary ``.rrd``, reads it back with
 ``rerun.chunk.RrdReader`` and draws three panels: the MuJoCo offscreen render of the
@@ -221,7 +221,7 @@ def draw(out_png: str, image, at: dict, static: dict, series: dict, step: int, p
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.viz.snapshot", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m knotenv.cli.snapshot", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", default="rerun_snapshot.png")  # docs/rerun_frame.png is a viewer screenshot now
     p.add_argument("--step", type=int, default=70)
     p.add_argument("--seed", type=int, default=0)

@@ -25,7 +25,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from knotenv.cli.common import fail, make_parser
 from knotenv.configtree import ConfigError, F, apply_overrides, check_value, load_yaml, parse_kv
+from knotenv.distributed import NoRayCluster
 
 KINDS = ("uniform", "loguniform", "choice")
 # Every trial's final evaluation runs in the trial's own process: a trial is one Tune task holding
@@ -280,7 +282,7 @@ def run_sweep(sc: SweepConfig, out_dir: Path | None = None, command: str = "") -
 
 # ---------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m knotenv.cli.sweep", description=__doc__.split("\n\n")[0])
+    p = make_parser("python -m knotenv.cli.sweep", __doc__)
     p.add_argument("--config", required=True, metavar="YAML", help="sweep config (e.g. configs/sweep_residual.yaml)")
     p.add_argument("--out-dir", metavar="DIR", help="sweep folder (default <sweep.out>/<sweep.name>-<date>-<time>)")
     p.add_argument("overrides", nargs="*", metavar="key=value", help="sweep.* keys or training keys for every trial")
@@ -297,8 +299,9 @@ def main(argv: list[str] | None = None) -> int:
         require_ray()
         summary = run_sweep(sc, args.out_dir, command=shlex.join(["python", "-m", "knotenv.cli.sweep", *argv]))
     except (ConfigError, ValueError) as e:
-        print(f"sweep: error: {e}", file=sys.stderr)
-        return 2
+        return fail("sweep: error", e)
+    except NoRayCluster as e:
+        return fail("sweep: error", e.line("sweep.address=local"), 1)
     best = summary["best"]
     if best is None:
         print("sweep: no trial finished; see sweep.json", file=sys.stderr)

@@ -38,8 +38,25 @@ def connect(address: str | None = LOCAL):
     ray = require_ray()
     if not ray.is_initialized():
         kwargs = {"include_dashboard": False, "log_to_driver": True}
-        ray.init(address=None if address in (None, LOCAL) else address, **kwargs)
+        try:
+            ray.init(address=None if address in (None, LOCAL) else address, **kwargs)
+        except ConnectionError as e:  # Ray's own is a page of traceback; say what to do in one line
+            raise NoRayCluster(address, e) from None
     return ray
+
+
+class NoRayCluster(ConnectionError):
+    """No Ray cluster answered at the address given (``auto`` or ``HOST:PORT``); the message says what to do."""
+
+    def __init__(self, address: str | None, cause: BaseException | None = None):
+        self.address = address
+        self.reason = str(cause).strip().split(". ")[0].rstrip(".") if cause is not None else ""
+        super().__init__(self.line())
+
+    def line(self, local: str = "the address 'local'") -> str:
+        """The one-line message; ``local`` is how the caller spells the address that starts Ray here."""
+        reason = f" ({self.reason})" if self.reason else ""
+        return f"no Ray cluster is running at {self.address}{reason}; {local} starts one on this machine"
 
 
 def check_fits(n_actors: int, what: str) -> None:
@@ -56,4 +73,4 @@ def cluster_cpus() -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
-__all__ = ["LOCAL", "check_address", "check_fits", "cluster_cpus", "connect", "require_ray"]
+__all__ = ["LOCAL", "NoRayCluster", "check_address", "check_fits", "cluster_cpus", "connect", "require_ray"]

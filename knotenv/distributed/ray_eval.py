@@ -21,7 +21,10 @@ from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 
-from knotenv.distributed import check_fits, cluster_cpus, connect
+from knotenv.distributed import check_address, check_fits, cluster_cpus, connect
+from knotenv.eval.episode import make_env, run_episode
+from knotenv.eval.executors import Executor, register_executor
+from knotenv.eval.stats import summarize
 
 MAX_ATTEMPTS = 3  # tries per episode before the run gives up (a worker that always dies on it)
 SIDECARS = ("vecnormalize.pkl", "policy_meta.json")
@@ -44,15 +47,13 @@ class EpisodeWorker:
     """One env and one loaded policy per spec, kept for the actor's life (the Ray actor class body)."""
 
     def __init__(self, env_id, randomize, fidelity, config, specs, packs, seed):
-        import knotenv  # noqa: F401  (registers the env ids in the worker process)
-        from knotenv.eval.harness import _make_env
         from knotenv.policies.loading import load_policy
 
         # only a shipped model needs a folder; ``cleanup`` removes it (a killed actor never runs finalizers)
         self._tmp = tempfile.TemporaryDirectory(prefix="knotenv-policies-") if any(packs) else None
         self.envs, self.pols = [], []
         for k, (spec, pack) in enumerate(zip(specs, packs, strict=True)):
-            env = _make_env(env_id, randomize, fidelity, config)
+            env = make_env(env_id, randomize, fidelity, config)
             path = spec
             if pack is not None:  # write the shipped zip + sidecars into a private folder on this node
                 folder = Path(self._tmp.name) / str(k)
@@ -81,8 +82,6 @@ class EpisodeWorker:
 
     def run(self, k: int, seed: int, die_at_step: int | None = None) -> dict:
         """Episode with seed ``seed`` for policy ``k``; ``die_at_step`` (tests only) kills this process mid-episode."""
-        from knotenv.eval.episode import run_episode
-
         hooks = [] if die_at_step is None else [_DieAt(die_at_step)]
         return run_episode(self.envs[k], self.pols[k], seed, hooks=hooks).record()
 
@@ -148,15 +147,13 @@ def run_policies(
     on_dispatch: Callable | None = None,
     die_at: dict | None = None,
 ) -> tuple[dict[str, dict], dict]:
-    """Every policy's figures (as the serial harness's ``_run_policy``) and a run summary.
+    """Every policy's figures (as the serial harness's ``_run_policy``) and a run summary (the ``ray`` executor).
 
     Hooks for tests: ``on_dispatch(actor, spec, episode, attempt)`` after each hand-out (e.g. to
     ``ray.kill`` the actor); ``die_at={(spec, episode): step}`` makes that episode's *first* attempt kill
     its worker process at that step.
     """
     from tqdm.auto import tqdm
-
-    from knotenv.eval.stats import summarize
 
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
         raise ValueError(f"workers={workers!r} is not allowed; give an integer >= 1")
@@ -224,4 +221,6 @@ def run_policies(
     return results, info
 
 
-__all__ = ["EpisodeWorker", "pack_policy", "run_policies"]
+EXECUTOR = register_executor(Executor("ray", check_address, run_policies))
+
+__all__ = ["EXECUTOR", "EpisodeWorker", "pack_policy", "run_policies"]

@@ -92,10 +92,9 @@ class DeltaFromAbsolute:
     to [-1, 1]: within the drive speeds it replays the plan exactly, beyond them it follows at full speed.
     """
 
-    def __init__(self, policy, env):
-        from knotenv.envs.knot import knot_task
-
-        self.policy, self.task = policy, knot_task(env)
+    def __init__(self, policy, task):
+        """``task``: the knot env the policy drives (``knotenv.envs.knot.knot_task(env)`` behind any wrappers)."""
+        self.policy, self.task = policy, task
         if self.task.action_mode != "delta":
             raise ValueError(f"DeltaFromAbsolute needs an env in delta mode, got {self.task.action_mode!r}")
 

@@ -69,6 +69,15 @@ def _calls(hooks: Iterable[Any], name: str) -> list[Callable]:
     return [getattr(h, name) for h in hooks if callable(getattr(h, name, None))]
 
 
+def make_env(env_id: str, randomize: int = 0, fidelity: str = "standard", config=None):
+    """The env every evaluation plays in: ``gym.make`` with the harness's three settings (also in Ray workers)."""
+    import gymnasium as gym
+
+    import knotenv  # noqa: F401  (registers the env ids, also in a fresh worker process)
+
+    return gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
+
+
 def run_episode(
     env,
     policy,
@@ -118,4 +127,4 @@ def run_episode(
     return ep
 
 
-__all__ = ["Episode", "run_episode"]
+__all__ = ["Episode", "make_env", "run_episode"]

@@ -17,29 +17,27 @@ before the first episode runs.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shlex
-import sys
 import types
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import gymnasium as gym
 
 import knotenv  # noqa: F401  (registers the env ids)
 from knotenv.atomic import write_json_atomic
-from knotenv.config import FIDELITIES, flatten, load_yaml, make_config, parse_kv
+from knotenv.config import FIDELITIES, flatten, make_config
 from knotenv.envs.randomize import LEVELS
-from knotenv.eval.episode import run_episode
+from knotenv.eval.episode import make_env, run_episode
+from knotenv.eval.executors import get_executor
 from knotenv.eval.stats import summarize
 from knotenv.eval.table import print_table  # noqa: F401  (part of this module's API)
 from knotenv.machine import machine_info
 from knotenv.policies.loading import check_spec, load_policy
-from knotenv.viz.serve import add_bind_argument, set_default_bind
 
 RERUN_LIVE = ("spawn", "serve")
+RAY = "ray"  # the executor that ``ray=`` selects (registered by knotenv.distributed.ray_eval)
 DEFAULT_ENV = "knotenv/SymmetricKnot-v0"
 
 
@@ -54,7 +52,9 @@ def _check_args(env_id: str, episodes: int, randomize: int, fidelity: str, confi
     if env_id not in gym.registry:
         ours = sorted(k for k in gym.registry if k.startswith("knotenv/"))
         raise ValueError(f"env id {env_id!r} is not registered; choose one of {ours}")
-    make_config(config, fidelity=fidelity)  # raises ConfigError naming the bad field
+    cfg = make_config(config, fidelity=fidelity)  # raises ConfigError naming the bad field
+    if cfg.start.mode != "reset":  # evaluation always starts from the standard reset, never a demonstration state
+        raise ValueError(f"start.mode={cfg.start.mode!r} is not allowed in an evaluation; it uses 'reset'")
 
 
 def rerun_target(target: str, episode: int, n_recorded: int, policy_tag: str | None = None) -> str:
@@ -83,10 +83,6 @@ def _slug(spec: str) -> str:
 
 
 # ---------------------------------------------------------------------- one policy
-def _make_env(env_id: str, randomize: int, fidelity: str, config):
-    return gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
-
-
 def _resolve_policy(policy, env, seed: int):
     """A spec string, a policy object (has ``predict``) or a factory ``env -> policy``."""
     if isinstance(policy, str):
@@ -144,7 +140,7 @@ def evaluate_policy(
     _check_args(env_id, episodes, randomize, fidelity, config)
     if isinstance(policy, str):
         check_spec(policy)
-    env = _make_env(env_id, randomize, fidelity, config)
+    env = make_env(env_id, randomize, fidelity, config)
     try:
         pol = _resolve_policy(policy, env, seed)
         return _run_policy(pol, env, episodes, seed, progress, recorder_factory, record_episodes)
@@ -230,20 +226,17 @@ def _check_ray(ray: str | None, workers: int | None, rerun: str | None) -> None:
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
         raise ValueError(f"workers={workers!r} is not allowed; give an integer >= 1")
     if ray is not None:
-        from knotenv.distributed import check_address
-
-        check_address(ray)
+        get_executor(RAY).check(ray)
         if rerun is not None:
             raise ValueError("rerun recording is not available with ray; record the episodes serially")
 
 
-def _run_ray(specs, env_id, episodes, seed, randomize, fidelity, config, ray, workers, progress) -> dict:
-    from knotenv.distributed.ray_eval import run_policies
-
-    results, info = run_policies(
-        specs, env_id, episodes, seed, randomize, fidelity, config, address=ray, workers=workers, progress=progress
+def _run_elsewhere(name, specs, env_id, episodes, seed, randomize, fidelity, config, address, workers, progress):
+    """Every policy's figures from the executor ``name`` (see :mod:`knotenv.eval.executors`)."""
+    results, info = get_executor(name).run(
+        specs, env_id, episodes, seed, randomize, fidelity, config, address=address, workers=workers, progress=progress
     )
-    print(f"ray: {info['workers']} workers, {info['retried_episodes']} episodes retried on another worker")
+    print(f"{name}: {info['workers']} workers, {info['retried_episodes']} episodes retried on another worker")
     return results
 
 
@@ -303,10 +296,11 @@ def evaluate(
     live = _LiveRecorder(recorder_cls, rerun, f"evaluate {env_id}") if rerun in RERUN_LIVE else None
     try:
         for s in to_play:
-            envs.append(_make_env(env_id, randomize, fidelity, config))
+            envs.append(make_env(env_id, randomize, fidelity, config))
             pols.append(load_policy(s, envs[-1], seed))
         if ray is not None and to_play:
-            results = _run_ray(to_play, env_id, episodes, seed, randomize, fidelity, config, ray, workers, progress)
+            args = (to_play, env_id, episodes, seed, randomize, fidelity, config, ray, workers, progress)
+            results = _run_elsewhere(RAY, *args)
         else:
             results = {}
             n_rec = episodes if rerun_episodes is None else min(rerun_episodes, episodes)
@@ -342,81 +336,3 @@ def evaluate(
         if live is not None:
             live.close()  # last: for "serve" this keeps serving until Ctrl-C
     return report
-
-
-# ---------------------------------------------------------------------- CLI
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m knotenv.cli.evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument(
-        "--policy",
-        action="append",
-        dest="policies",
-        metavar="SPEC",
-        help="scripted-symmetric | scripted-asymmetric | random | PATH.zip (repeatable; default scripted-symmetric)",
-    )
-    p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
-    p.add_argument("--episodes", type=int, default=20, help="episodes per policy (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED+i (default 0)")
-    p.add_argument("--randomize", type=int, default=0, help="randomization level 0, 1 or 2 (default 0)")
-    p.add_argument("--fidelity", default="standard", help="standard | fast (default standard)")
-    p.add_argument("--config", metavar="PATH", help="YAML config overrides")
-    p.add_argument("--json", metavar="OUT", help="write the report as JSON (atomically)")
-    p.add_argument("--rerun", metavar="OUT.rrd|spawn|serve", help="record episodes with rerun")
-    p.add_argument("--rerun-episodes", type=int, metavar="K", help="record only the first K episodes")
-    add_bind_argument(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument(
-        "--ray",
-        nargs="?",
-        const="local",
-        metavar="auto|ADDRESS",
-        help="run the episodes on Ray workers: alone = this machine (or its running cluster), auto = the running "
-        "cluster, HOST:PORT = that head node (needs the [ray] extra; docs/scaling.md)",
-    )
-    p.add_argument("--workers", type=int, metavar="N", help="with --ray: N workers (default one per cluster CPU)")
-    p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. task.time_limit=2.0")
-    return p
-
-
-def merged_config(path: str | None, overrides: list[str]) -> dict[str, Any] | None:
-    """A YAML file's env overrides (its ``env:`` section if it has one) updated by ``key=value`` items."""
-    out: dict[str, Any] = {}
-    if path:
-        data = load_yaml(path)
-        out.update(flatten(data["env"] if isinstance(data.get("env"), dict) else data))
-    out.update(parse_kv(overrides))
-    return out or None
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
-    try:
-        set_default_bind(args.rerun_bind)
-        config = merged_config(args.config, args.overrides)
-        evaluate(
-            args.policies or ["scripted-symmetric"],
-            args.env,
-            args.episodes,
-            args.seed,
-            args.randomize,
-            args.fidelity,
-            config=config,
-            json_out=args.json,
-            rerun=args.rerun,
-            rerun_episodes=args.rerun_episodes,
-            progress=not args.no_progress,
-            command=shlex.join(["python", "-m", "knotenv.cli.evaluate", *argv]),
-            ray=args.ray,
-            workers=args.workers,
-        )
-    except ValueError as e:  # ConfigError is a ValueError
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    if args.json:
-        print(f"wrote {args.json}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
