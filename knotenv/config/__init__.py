@@ -22,6 +22,7 @@ from knotenv.config.scene import FellConfig, WarpConfig, YarnConfig
 from knotenv.config.sim import NOSLIP_PHASES, SimConfig
 from knotenv.config.task import ACTION_MODES, ActionConfig, TaskConfig
 from knotenv.config.weaver import WeaverConfig
+from knotenv.config.weft import WeftConfig
 from knotenv.configtree import (
     ConfigError,
     F,
@@ -46,6 +47,7 @@ class KnotEnvConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     action: ActionConfig = field(default_factory=ActionConfig)
+    weft: WeftConfig = field(default_factory=WeftConfig)
     start: StartConfig = field(default_factory=StartConfig)
     disturb: DisturbConfig = field(default_factory=DisturbConfig)
 
@@ -146,6 +148,7 @@ __all__ = [
     "TaskConfig",
     "WarpConfig",
     "WeaverConfig",
+    "WeftConfig",
     "YarnConfig",
     "apply_overrides",
     "flatten",

@@ -15,6 +15,7 @@ from functools import cached_property
 from knotenv.knots.topology import Crossing, mirror_word, parse_word, reverse_word
 
 NONE = "none"  # the class of anything that is no catalogued knot
+HOLD_TESTS = ("bare", "woven")  # the hold tests a knot's success may use (knotenv.knots.hold_tests)
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,9 @@ class KnotSpec:
     reading the yarn the other way (the reversed word) always counts as the same knot, and
     with ``mirrored`` so does the mirror image. ``tails_between`` is the tail rule: how many
     tails come out between the target warps. ``plan`` is ``"module:Class"`` of its scripted
-    plan, resolved by the policy layer.
+    plan, resolved by the policy layer. ``hold_test`` names the hold test its success uses
+    (:mod:`knotenv.knots.hold_tests`): ``"bare"``, the pulls alone, or ``"woven"``, the next weft beaten over the
+    knot first, the way a carpet holds a knot whose open side nothing else covers.
     """
 
     name: str
@@ -37,6 +40,7 @@ class KnotSpec:
     mirrored: bool = False
     warps: int = 2
     source: str = ""
+    hold_test: str = "bare"
 
     def __post_init__(self):
         if not self.name or not self.name.isidentifier() or self.name == NONE:
@@ -45,6 +49,8 @@ class KnotSpec:
             raise ValueError(f"knot {self.name!r}: warps={self.warps}; the scene ties knots on 2 target warps only")
         if not 0 <= self.tails_between <= 2:
             raise ValueError(f"knot {self.name!r}: tails_between={self.tails_between} must be 0, 1 or 2")
+        if self.hold_test not in HOLD_TESTS:
+            raise ValueError(f"knot {self.name!r}: hold_test={self.hold_test!r} must be one of {list(HOLD_TESTS)}")
         if ":" not in self.plan:
             raise ValueError(f"knot {self.name!r}: plan={self.plan!r} must look like 'module:Class'")
         for w in self.words:
@@ -140,5 +146,7 @@ add(
         mirrored=True,
         plan="knotenv.policies.scripted:AsymmetricKnotPolicy",
         source="thesis §1, Fig. 1.2 (Persian, non-symmetrical or single knot)",
+        # its half turn round the open side's warp is held by the next weft, beaten down over it (issue 39)
+        hold_test="woven",
     )
 )

@@ -18,6 +18,8 @@ FINGER = 8
 SPREADER = 16
 PUSHER = 32
 KNOT = 64  # the previous knot of the row (knotenv/sim/neighbour_knot.py)
+WEFT = 128  # the next weft of the woven hold test (knotenv/sim/weft.py)
+SLEY = 256  # the sley comb's dents, which touch only the weft
 
 YARN_AFFINITY = YARN | WARP | FELL | FINGER | PUSHER | KNOT
 

@@ -40,6 +40,8 @@ def _role(name: str) -> str | None:
         return "weaver"
     if name.startswith("carpet/"):
         return "carpet"
+    if name.startswith("weft/"):
+        return "weft"
     return None
 
 
@@ -51,6 +53,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         "fell": cfg.fell.friction,
         "weaver": cfg.weaver.friction,
         "carpet": cfg.yarn.friction,  # the neighbour knot is wool too
+        "weft": cfg.weft.friction,
     }
     solref = [cfg.sim.contact_solref, 1.0]
     solimp = list(cfg.sim.contact_solimp)
@@ -65,7 +68,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
                 f"colliding geom {g.name!r} has no contact role (prefix yarn/, loom/, fell/, weaver/ or carpet/)"
             )
         g.friction = [mu[role], TORSION, ROLLING]
-        g.priority = 0 if role == "yarn" else 1
+        g.priority = {"yarn": 0, "weft": 2}.get(role, 1)  # the weft's friction rules its contacts with the warps too
         if role == "carpet":  # the neighbour knot: its own (priority-1) contact softness
             g.solref, g.solimp = [cfg.fell.neighbour_knot_solref, 1.0], list(cfg.fell.neighbour_knot_solimp)
         else:

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import KnotEnvConfig
-from knotenv.sim import neighbour_knot, warps, weaver, yarn
+from knotenv.sim import neighbour_knot, warps, weaver, weft, yarn
 from knotenv.sim.contacts import apply_contact_params
 
 # The pile handler (Fig. 6.17) holds the presented pile at its ends and middle until the
@@ -38,7 +38,9 @@ class ScenePose:
     yarn_yaw: float = 0.0  # presented pile rotation about z, rad
 
 
-def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjSpec:
+def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None, with_weft: bool = False) -> mujoco.MjSpec:
+    """The knot scene; ``with_weft`` adds the next weft, its carrier and the sley's dents (:mod:`knotenv.sim.weft`)
+    for the woven hold test."""
     pose = pose or ScenePose()
     s = mujoco.MjSpec()
     s.modelname = "knot_scene"
@@ -75,6 +77,8 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
     if cfg.fell.neighbour_knot:
         nk = neighbour_knot.build_neighbour_knot(yarn.segment_lengths(cfg.yarn), cfg.fell.neighbour_knot_radius)
         s.attach(nk, prefix=neighbour_knot.PREFIX, frame=s.worldbody.add_frame())
+    if with_weft:
+        s.attach(weft.build_weft(cfg), prefix=weft.PREFIX, frame=s.worldbody.add_frame())
 
     n = cfg.yarn.segments
     for name, body, seg in GRASPS:
@@ -103,6 +107,8 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None) -> mujoco.MjS
         for j in (idx, idx + (1 if idx == 0 else -1)):
             s.add_exclude(bodyname1=f"weaver/finger_{side}_tip", bodyname2=f"yarn/seg{j}")
     apply_contact_params(s, cfg)
+    if with_weft:
+        weft.park(s)
     return s
 
 

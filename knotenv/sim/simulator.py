@@ -18,6 +18,7 @@ from knotenv.sim.fast import clip
 from knotenv.sim.grasping import GRASP_SITES, GraspLogic
 from knotenv.sim.posing import inverted_u, pose_yarn
 from knotenv.sim.scene import GRASPS, ScenePose, build_scene
+from knotenv.sim.weft import WeftRig
 from knotenv.sim.yarn import segment_lengths, segment_nodes
 
 
@@ -45,10 +46,13 @@ def _equality_rows(m) -> list[int] | None:
 class Simulator(GraspLogic):
     """Owns one MjModel/MjData. ``dt`` is the control period (timestep × frame_skip)."""
 
-    def __init__(self, cfg: KnotEnvConfig, pose: ScenePose | None = None):
+    def __init__(self, cfg: KnotEnvConfig, pose: ScenePose | None = None, with_weft: bool | None = None):
+        """``with_weft``: build the next weft for the woven hold test (default: when ``task.hold_test`` runs it)."""
+        if with_weft is None:
+            with_weft = cfg.task.hold_test in ("woven", "both")
         self.cfg = cfg
         self.pose = pose or ScenePose()
-        self.spec = build_scene(cfg, self.pose)
+        self.spec = build_scene(cfg, self.pose, with_weft)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -122,6 +126,8 @@ class Simulator(GraspLogic):
         w = mujoco.mjtWarning
         self._bad_state = tuple(d.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
         self._eq_forces, self._eq_forces_time = None, 0.0
+        # the next weft, its carrier and the sley's dents (the woven hold test), if built
+        self.weft = WeftRig(m, cfg, self.n_warps, self.static_warps) if with_weft else None
         self.reset()
         self._calibrate_axes()
 
@@ -184,10 +190,18 @@ class Simulator(GraspLogic):
         for eq_id, *_ in self.grasps.values():
             d.eq_active[eq_id] = 0
         self._present_pile()
+        if self.weft is not None:
+            self.weft.restore(m)  # (mj_forward below)
         self.noslip(self.cfg.sim.noslip_phase == "always")
         mujoco.mj_forward(m, d)
         self._eq_forces = None
         self.unstable = False
+
+    def weft_restore(self):
+        """The weft parked and the warps back in the sheet's plane (after a woven test; nothing without a weft)."""
+        if self.weft is not None:
+            self.weft.restore(self.model)
+            mujoco.mj_forward(self.model, self.data)
 
     def noslip(self, on: bool):
         """Run ``sim.noslip_iterations`` noslip passes per step (``True``) or none; see ``sim.noslip_phase``."""
