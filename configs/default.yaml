@@ -1,13 +1,10 @@
-# The README's main job: residual PPO on the scripted symmetric knot, sized for <= 30 min on 2 CPU cores:
-# 80k env steps (PPO rounds up to 81920) with periodic evals, then the final evaluation (10 episodes x 2
-# policies at standard fidelity + 10 at fast for the transfer gap, 2 Ray workers; the baseline's 10 are played
-# during training by a nice-19 process). Measured with idle cores, MuJoCo 4.1.0 (docs/training.md): session 21
-# (fast at 1 ms), 2 min 7 s, of which training 1 min 36 s at 855.3 env steps/s (each sub-env plays its rollout
-# columns and evaluation episodes in its worker) and the final evaluation 21 s; session 20 (0.909 ms): 2 min 39 s
-# at 634.4; session 19, on a slow phase of the VM: 3 min 34 s at 516.2. Expect more on busy shared cores.
+# The main job: residual PPO correcting the scripted symmetric knot at randomize 1, trained at fast fidelity and
+# judged at standard. Sized to finish well within 30 min on 2 CPU cores: 80k env steps (PPO rounds up to 81,920)
+# with periodic evaluations, then the final evaluation (10 episodes of each policy at standard fidelity, 10 at fast
+# for the transfer gap, on 2 Ray workers; the baseline's are played during training by a nice-19 process).
 #   python train.py --config configs/default.yaml
-# Every field not given here keeps its typed default (knotenv/training/config.py); the run folder's
-# config.yaml lists them all.
+# Only overrides: every field not given here keeps its typed default (docs/reference/configuration.md), and the
+# run folder's config.yaml lists them all.
 train:
   algo: ppo
   mode: residual
@@ -16,10 +13,9 @@ train:
   fidelity: fast
   total_timesteps: 80000
   n_envs: 2
-  vec_env: subproc      # one process per sub-env: 1.81x DummyVecEnv with 2 envs on 2 free cores (bench --quick)
-  rollout: async        # knotenv/training/async_rollout.py: each sub-env plays its whole rollout column in its worker
-                        # (an episode's last step holds the whole pull test, so lockstep would idle a core); 2.77x
-                        # SB3's lockstep after the first rollout in the bench (501 vs 181 env steps/s; docs/training.md)
+  vec_env: subproc      # one process per sub-env, so the two sub-envs step on both cores at once
+  rollout: async        # each sub-env plays its whole rollout column in its worker (knotenv/training/async_rollout.py):
+                        # an episode's last step holds the whole pull test, so SB3's lockstep would idle a core
   seed: 0
 residual:
   base: scripted-symmetric

@@ -1,4 +1,4 @@
-# Loom-cycle overrides for knotenv/LoomCycle-v0 (docs/loom.md).
+# Loom-cycle overrides for knotenv/LoomCycle-v0 (docs/explanation/loom.md).
 # The defaults and their allowed ranges live in knotenv/loom/config.py (LoomConfig);
 # this file only overrides them. Use it with
 #   python -m knotenv.cli.weave --loom-config configs/loom.yaml

@@ -6,7 +6,7 @@
 #   python train.py --config configs/ppo_full_delta.yaml
 # The learning curve of the potential phi (mean final phi of each checkpoint, 10 episodes each):
 #   python -m knotenv.training.phi_curve runs/<run> --episodes 10
-# A short look (about 10 min on 2 shared cores, docs/action-modes.md has the measured numbers):
+# A short look (about 10 min on 2 shared cores; docs/explanation/action-modes.md):
 #   python train.py --config configs/ppo_full_delta.yaml train.total_timesteps=30720 checkpoint.freq=6144 \
 #     eval.freq=0 final_eval.episodes=5 final_eval.transfer=false final_eval.baseline=none
 train:
@@ -24,9 +24,9 @@ env:
     mode: delta
   task:
     learning_obs: true
-    # In delta mode the action is a drive speed. At the default 0.01, the action penalty taught a 375 k-step
-    # run to hold still: its mean final phi rose from 0.27 at reset to 0.92 at 65 k steps, then fell back to
-    # 0.27 (docs/action-modes.md). At 0.001 it costs about 0.1 per episode, against up to 1.7 of progress.
+    # In delta mode the action is a drive speed, so the default 0.01 action penalty outweighs early progress and
+    # teaches the policy to hold still. At 0.001 it costs about 0.1 per episode, against up to 1.7 of progress
+    # (docs/explanation/action-modes.md).
     w_action: 0.001
 normalize:
   obs: true

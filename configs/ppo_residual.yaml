@@ -1,15 +1,15 @@
-# Residual PPO at randomize=2: the long experiment (<= 2 h of training on 2 CPU cores, then ~15 min of
-# final evaluation; not part of CI, not run yet).
+# Residual PPO at randomize=2: the long experiment (1-2 h of training on 2 CPU cores, then about 15 min of
+# final evaluation; not part of CI).
 #   python train.py --config configs/ppo_residual.yaml
 # Target: beat the scripted symmetric knot by >= 15 points at randomize=2 and lose <= 2 points at randomize=0
-# (docs/training.md has the evaluation commands).
+# (the evaluation commands: docs/tutorials/train-and-evaluate.md).
 train:
   algo: ppo
   mode: residual
   env_id: knotenv/SymmetricKnot-v0
   randomize: 2
   fidelity: fast
-  total_timesteps: 600000   # 85-170 env steps/s measured -> 1-2 h of training (docs/training.md)
+  total_timesteps: 600000   # 1-2 h of training on 2 cores
   n_envs: 2
   vec_env: dummy
   seed: 0

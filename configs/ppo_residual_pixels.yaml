@@ -2,8 +2,7 @@
 # correcting the scripted symmetric knot at randomize=1 (appearance randomization on: yarn/warp colours,
 # lighting, camera jitter). The scripted base acts on the state part; the learned policy sees both.
 #   MUJOCO_GL=egl python train.py --config configs/ppo_residual_pixels.yaml
-# Budget: <= 2 h on 2 CPU cores, training and final evaluation together: one run took 52 min 26 s (45 min
-# training at 51.6 env steps/s, 6 min evaluation); its result is in docs/pixels.md.
+# Budget: <= 2 h on 2 CPU cores, training and final evaluation together (the result: docs/explanation/pixels.md).
 # The final evaluation runs on 2 Ray workers of a local runtime (final_eval.workers; the .[ray] extra):
 # the same harness and per-episode results as in-process, in half the wall time.
 train:
@@ -17,7 +16,7 @@ train:
   n_envs: 2
   vec_env: dummy          # one GL context per sub-env, in this process
   seed: 0
-  torch_threads: 1        # 2 threads on 2 shared cores: 65 ms per CNN forward (OpenMP waits) vs 4 ms
+  torch_threads: 1        # with 2 threads on 2 shared cores each CNN forward waits on OpenMP, many times slower
 pixels:
   cameras: [closeup]
   frame_stack: 1

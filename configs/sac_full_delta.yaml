@@ -3,7 +3,7 @@
 #   python train.py --config configs/sac_full_delta.yaml
 # The learning curve of the potential phi (mean final phi of each checkpoint, 10 episodes each):
 #   python -m knotenv.training.phi_curve runs/<run> --episodes 10
-# docs/action-modes.md has the measured run (a short one: SAC does one gradient step per vector step).
+# SAC does one gradient step per vector step, so its runs are short per hour (docs/explanation/action-modes.md).
 train:
   algo: sac
   mode: full
@@ -19,7 +19,7 @@ env:
     mode: delta
   task:
     learning_obs: true
-    w_action: 0.001  # as in ppo_full_delta.yaml: at 0.01 the action penalty taught PPO to hold still
+    w_action: 0.001  # as in ppo_full_delta.yaml: at 0.01 the action penalty teaches the policy to hold still
 normalize:
   obs: true
   reward: false

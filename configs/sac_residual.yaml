@@ -1,7 +1,7 @@
 # Residual SAC on the scripted symmetric knot (off-policy alternative to ppo_residual.yaml).
 #   python train.py --config configs/sac_residual.yaml
-# SAC does one gradient step per vector step: measured ~107 env steps/s over 3000 steps (1000 of them
-# warm-up) on the shared 2 cores, against 105-170 for residual PPO; 300k steps is ~1 h.
+# SAC does one gradient step per vector step, which keeps it at about residual PPO's env steps per second on
+# 2 cores: 300k steps take about 1 h.
 train:
   algo: sac
   mode: residual

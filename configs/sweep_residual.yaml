@@ -1,4 +1,4 @@
-# Ray Tune search over the residual PPO config at randomize=2 (docs/scaling.md):
+# Ray Tune search over the residual PPO config at randomize=2 (docs/explanation/scaling.md):
 #   python -m knotenv.cli.sweep --config configs/sweep_residual.yaml
 # Short by design (4 trials x 4,096 steps, 10 fast final-eval episodes each, about 3-5 min on 2 cores);
 # for a real search raise sweep.trials, train.total_timesteps and final_eval.episodes, e.g.

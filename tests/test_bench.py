@@ -135,7 +135,8 @@ def test_standard_model_block_plays_the_old_standard_model_against_the_new(quick
     assert sm["old"] == STANDARD_BEFORE and sm["new"] == {} and sm["fidelity"] == "standard"
     old, new = make_config(STANDARD_BEFORE), make_config()
     assert old.sim.timestep < new.sim.timestep and old.yarn.tail_segments == 0 < new.yarn.tail_segments
-    # session 19's fields at their old values: ball joints, noslip throughout, MuJoCo's own Jacobian layout
+    # the fields standard changed with the hinge pairs, at their old values: ball joints, noslip throughout,
+    # MuJoCo's own Jacobian layout
     assert (old.yarn.joint_type, old.sim.noslip_phase, old.sim.jacobian) == ("ball", "always", "auto")
     assert (new.yarn.joint_type, new.sim.noslip_phase, new.sim.jacobian) == ("hinge_pair", "pull", "dense")
     assert old.sim.timestep * old.sim.frame_skip == pytest.approx(new.sim.timestep * new.sim.frame_skip)

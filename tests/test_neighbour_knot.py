@@ -13,7 +13,7 @@ from knotenv.sim.common import FINGER, PUSHER, SPREADER, YARN
 from knotenv.sim.simulator import Simulator
 
 ON = {"fell.neighbour_knot": True}
-# Exact Coulomb friction throughout on the ball-joint yarn: standard's model until session 19 (docs/loom.md)
+# Exact Coulomb friction throughout on the ball-joint yarn: standard's earlier model (docs/explanation/loom.md)
 EXACT_BALL = {"yarn.joint_type": "ball", "sim.noslip_phase": "always"}
 
 
@@ -161,9 +161,9 @@ def _tie(env, seed, options=None):
 def test_a_neighbour_on_the_target_pair_itself_spoils_the_knot():
     """The geometry acts: the previous knot's shape moved onto this knot's own warps blocks the new knot.
 
-    With noslip passes on throughout and the ball-joint yarn (standard's model until session 19), on fast's
-    coarse warps and step. With noslip only for the pull (sim.noslip_phase, both fidelities' default since
-    session 19), the soft friction lets the new yarn slide down past the compliant neighbour on this seed and
+    With noslip passes on throughout and the ball-joint yarn (standard's earlier model), on fast's
+    coarse warps and step. With noslip only for the pull (sim.noslip_phase, both fidelities' default), the
+    soft friction lets the new yarn slide down past the compliant neighbour on this seed and
     the knot seats anyway (at standard too; at level 1 it was blocked on 3 of 4 seeds), and so did a 28-segment
     hinge-pair yarn with noslip on: the defaults judge a neighbour on the knot's own warps leniently
     (docs/loom.md).

@@ -42,7 +42,7 @@ PRE_12 = {
     "warp.neighbour_segments": 2,
 }
 
-# The first standard model (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old`` of the
+# The earlier standard model (24 uniform yarn segments at a 0.2 ms step, solver caps 30 / 20): ``old`` of the
 # bench's standard-model ratio, the standard defaults ``new`` (docs/explanation/speed-levers.md).
 STANDARD_BEFORE = {
     "yarn.segments": 24,

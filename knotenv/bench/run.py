@@ -180,7 +180,10 @@ def run(quick: bool = False, runs: int | None = None, log=print, argv: list[str]
     res["fast_model"] = bench_interleave.interleaved(old_fast, {}, "fast", p["lever_seeds"], level=1)
 
     load["standard_model"] = loadavg()
-    log(f"the standard model before session 14 vs now, interleaved, level 1 (seeds {list(p['lever_seeds'])})")
+    log(
+        "the earlier standard model (24 uniform ball-joint yarn segments, 0.2 ms step) vs now, interleaved, level 1 "
+        f"(seeds {list(p['lever_seeds'])})"
+    )
     old_std = bench_interleave.STANDARD_BEFORE
     res["standard_model"] = bench_interleave.interleaved(old_std, {}, "standard", p["lever_seeds"], level=1)
 

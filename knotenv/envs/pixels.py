@@ -34,7 +34,7 @@ OBS_MODES = ("state", "pixels", "state+pixels")
 # Render passes that draw nothing in this scene, set off: the same pixels for less software GL (tested against
 # MuJoCo's settings over an episode, every camera; issue #16's 30 % budget). The skybox: the cameras look at the
 # warps, never the sky. Haze (MuJoCo's fade of infinite planes into the sky) and the reflection pass (for
-# reflective materials): the scene has neither, yet the two passes cost about 4 % of an 84 x 84 frame (session 21).
+# reflective materials): the scene has neither, yet the two passes cost about 4 % of an 84 x 84 frame.
 PASSES_OFF = ("mjRND_SKYBOX", "mjRND_HAZE", "mjRND_REFLECTION")
 
 
