@@ -16,7 +16,8 @@ from knotenv.envs.knot import knot_task
 from knotenv.eval.episode import run_episode
 from knotenv.loom.config import make_loom_config
 from knotenv.loom.mechanisms import KnifeFault, LoomMechanisms, WeftBreak
-from knotenv.loom.patterns import WRONG_RGB, Pattern, render_carpet
+from knotenv.loom.patterns import Pattern
+from knotenv.loom.render import WRONG_RGB, render_carpet
 from knotenv.loom.yarn_colour import hex_to_rgba, yarn_rgba
 from knotenv.policies.scripted import SymmetricKnotPolicy
 

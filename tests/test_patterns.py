@@ -14,13 +14,12 @@ from knotenv.loom.patterns import (
     from_image,
     load_pattern,
     parse_text,
-    render_carpet,
     resample,
-    save_image,
     save_png,
     save_text,
     to_text,
 )
+from knotenv.loom.render import render_carpet, save_image
 
 
 def _pattern():

@@ -4,7 +4,7 @@ Runs ``knotenv/LoomCycle-v0`` with a knot policy (the scripted symmetric knot by
 default), prints one line per knot and a summary table, and optionally writes a
 JSON report (``--json``), the woven patch beside the target (``--image``) and a
 Rerun recording (``--rerun out.rrd | spawn | serve``). Every file is written
-atomically. See ``docs/loom.md``.
+atomically. See ``docs/how-to/weave.md``.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from knotenv.envs.loom_cycle import LOOM_MECHANISMS
 from knotenv.envs.randomize import LEVELS
 from knotenv.eval.episode import run_episode
 from knotenv.knots import catalog
-from knotenv.loom.patterns import PatternError, atomic_write, cell_ok, render_carpet, save_image
+from knotenv.loom.patterns import PatternError, atomic_write, cell_ok
+from knotenv.loom.render import render_carpet, save_image
 from knotenv.policies.loading import builtin_names, load_policy
 from knotenv.viz.serve import add_bind_argument, set_default_bind
 

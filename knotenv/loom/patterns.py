@@ -38,76 +38,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from PIL import Image
 
 from knotenv.atomic import atomic_write as _atomic_write
-
-# Natural dyes of thesis §5.2 (plus undyed wool and a green overdye).
-DYES = {
-    "ivory": "#f2ead3",  # undyed wool
-    "madder": "#b22222",  # madder red
-    "woad": "#2f4f8f",  # woad blue
-    "chamomile": "#e3b23c",  # ox-eye chamomile yellow
-    "walnut": "#5c4033",  # walnut brown
-    "green": "#3d6b45",  # woad over chamomile
-}
-
-_LEGEND = {".": "ivory", "R": "madder", "B": "woad", "Y": "chamomile", "W": "walnut", "G": "green"}
-
-# Base motifs, after thesis Tables 5.1–5.3 (symbols drawn on the knot grid).
-MOTIFS: dict[str, tuple[str, ...]] = {
-    "star": (  # Star: happiness and eternity (Table 5.3); an eight-pointed star
-        "...R...",
-        ".R.R.R.",
-        "..RYR..",
-        "RRYBYRR",
-        "..RYR..",
-        ".R.R.R.",
-        "...R...",
-    ),
-    "eye": (  # Eye: protection against the evil eye (Table 5.3); a diamond with a pupil
-        "...W...",
-        "..WBW..",
-        ".WB.BW.",
-        "WB.R.BW",
-        ".WB.BW.",
-        "..WBW..",
-        "...W...",
-    ),
-    "rams_horn": (  # Ram's horn: fertility (Table 5.1); two horns curling out from a stem
-        "RR...RR",
-        "R.R.R.R",
-        "RR.R.RR",
-        "...R...",
-        "...R...",
-        "..WWW..",
-    ),
-    "tree_of_life": (  # Tree of life: immortality (Table 5.2); stepped crown on a trunk
-        "...G...",
-        "..GGG..",
-        ".GGYGG.",
-        "GGGGGGG",
-        "..GWG..",
-        "...W...",
-        "..WWW..",
-    ),
-    "hook": (  # Hook: protection against the evil eye (Table 5.3); a row of S-hooks
-        "BB.BB.",
-        ".B..B.",
-        "BB.BB.",
-        "B..B..",
-        "BB.BB.",
-    ),
-    "chest": (  # Chest: trousseau and marriage (Table 5.3); a framed box
-        "WWWWWWW",
-        "W.....W",
-        "W.RYR.W",
-        "W.YRY.W",
-        "W.RYR.W",
-        "W.....W",
-        "WWWWWWW",
-    ),
-}
+from knotenv.loom.motifs import DYES, MOTIFS
+from knotenv.loom.motifs import LEGEND as _LEGEND
 
 
 class PatternError(ValueError):
@@ -389,78 +324,10 @@ def load_pattern(
     return p
 
 
-# ---------------------------------------------------------------------------- carpet out
-def render_carpet(grid, target: Pattern, cell: int = 32, gap: int = 24) -> Image.Image:
-    """The woven patch (left) beside the target pattern (right).
-
-    ``grid`` is ``info["carpet"]``: rows × knots of cell dicts (``color`` = the
-    tube actually presented, -1 for none) or None (not knotted yet, drawn hatched).
-    Failed knots (not verified or not holding) get a black X; a knot in the wrong
-    colour gets a red frame with the target colour in its corner (a red bar: no pile).
-    """
-    rows, knots = target.rows, target.knots
-    if len(grid) != rows or any(len(r) != knots for r in grid):
-        raise PatternError(f"carpet grid must be {rows} × {knots} like the target pattern")
-    label_h = 18
-    w = max(2 * knots * cell + gap + 2 * 8, 420)
-    h = rows * cell + label_h + 2 * 8 + 14
-    img = Image.new("RGB", (w, h), (255, 255, 255))
-    d = ImageDraw.Draw(img)
-    x_woven, x_target, y0 = 8, 8 + knots * cell + gap, 8 + label_h
-    d.text((x_woven, 6), "woven", fill=(0, 0, 0))
-    d.text((x_target, 6), "target", fill=(0, 0, 0))
-    for r in range(rows):
-        for k in range(knots):
-            y = y0 + r * cell
-            tx = x_target + k * cell
-            d.rectangle(
-                [tx, y, tx + cell - 1, y + cell - 1], fill=target.rgb(int(target.grid[r, k])), outline=(120, 120, 120)
-            )
-            wx = x_woven + k * cell
-            c = grid[r][k]
-            box = [wx, y, wx + cell - 1, y + cell - 1]
-            if c is None:
-                d.rectangle(box, fill=(225, 225, 225), outline=(120, 120, 120))
-                for s in range(0, 2 * cell, 6):
-                    d.line(
-                        [wx + max(0, s - cell), y + min(s, cell - 1), wx + min(s, cell - 1), y + max(0, s - cell)],
-                        fill=(190, 190, 190),
-                    )
-                continue
-            col = c.get("color")
-            has_pile = col is not None and 0 <= int(col) < len(target.palette)
-            fill = target.rgb(int(col)) if has_pile else (150, 150, 150)
-            d.rectangle(box, fill=fill, outline=(120, 120, 120))
-            if cell_ok(c):
-                continue
-            m = max(2, cell // 6)
-            lw = max(2, cell // 8)
-            if not (c.get("verified") and c.get("holds")):  # the knot failed: black X
-                d.line([wx + m, y + m, wx + cell - 1 - m, y + cell - 1 - m], fill=(0, 0, 0), width=lw)
-                d.line([wx + m, y + cell - 1 - m, wx + cell - 1 - m, y + m], fill=(0, 0, 0), width=lw)
-            if col != c.get("target_color"):  # wrong colour (or no pile): red frame, the target colour inset
-                d.rectangle(box, outline=WRONG_RGB, width=lw)
-                q = cell // 3
-                tgt = target.rgb(int(c["target_color"])) if c.get("target_color") is not None else (255, 255, 255)
-                d.rectangle([wx + cell - 1 - q, y, wx + cell - 1, y + q], fill=tgt, outline=WRONG_RGB)
-                if not has_pile:  # an empty handling: no pile at all
-                    d.line([wx + m, y + cell // 2, wx + cell - 1 - m, y + cell // 2], fill=WRONG_RGB, width=lw)
-    d.text((8, h - 12), "X = knot failed   red frame = wrong colour (corner: target; bar: no pile)", fill=(0, 0, 0))
-    return img
-
-
-WRONG_RGB = (220, 0, 0)
-
-
+# ---------------------------------------------------------------------------- carpet cells
 def cell_ok(c: dict | None) -> bool:
     """A knotted cell counts for the pattern when verified, holding and in the target colour."""
     return bool(c is not None and c.get("verified") and c.get("holds") and c.get("color") == c.get("target_color"))
-
-
-def save_image(img: Image.Image, path: str | Path) -> Path:
-    fmt = (Path(path).suffix.lstrip(".") or "png").upper()
-    fmt = "JPEG" if fmt == "JPG" else fmt
-    return atomic_write(path, lambda tmp: img.save(tmp, format=fmt))
 
 
 __all__ = [
@@ -473,9 +340,7 @@ __all__ = [
     "from_image",
     "load_pattern",
     "parse_text",
-    "render_carpet",
     "resample",
-    "save_image",
     "save_png",
     "save_text",
     "to_image",
