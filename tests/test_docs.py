@@ -106,6 +106,23 @@ def broken_links(root: Path, files: list[Path]) -> list[str]:
     return bad
 
 
+_DOC_PATH = re.compile(r"(?<![\w./-])docs/[\w./-]*?[\w-]+\.(?:md|png)(?![\w])")
+HISTORY = {"CHANGELOG.md"}  # it may name pages as they were
+
+
+def missing_doc_pages(root: Path, files: list[Path]) -> list[str]:
+    """``path:line: docs/...`` for every docs page or picture a tracked text file names that does not exist."""
+    bad = []
+    for path in files:
+        rel = path.relative_to(root).as_posix()
+        data = path.read_bytes()
+        if rel in HISTORY or b"\0" in data:
+            continue
+        for n, line in enumerate(data.decode("utf-8", errors="replace").splitlines(), 1):
+            bad += [f"{rel}:{n}: {m}" for m in _DOC_PATH.findall(line) if not (root / m).is_file()]
+    return bad
+
+
 # ---------------------------------------------------------------------------------------------- the repository
 def _git_checkout() -> bool:
     return shutil.which("git") is not None and (ROOT / ".git").exists()
@@ -118,6 +135,12 @@ needs_git = pytest.mark.skipif(not _git_checkout(), reason="needs git and a git 
 def test_the_tracked_files_never_use_the_banned_word():
     hits = banned_word_hits(ROOT, tracked_files(ROOT), ALLOWED)
     assert hits == [], f"{len(hits)} lines use the word:\n" + "\n".join(hits)
+
+
+@needs_git
+def test_every_docs_page_the_code_and_configs_name_exists():
+    files = [p for p in tracked_files(ROOT) if p.name != Path(__file__).name]  # this file plants missing ones
+    assert missing_doc_pages(ROOT, files) == []
 
 
 def test_the_readme_is_sized_for_reading_and_starts_with_the_two_commands():
@@ -169,4 +192,20 @@ def test_the_link_check_finds_a_missing_file_and_a_path_outside(tmp_path):
         "README.md: docs/how-to/gone.md#step",
         "README.md: ../shared/seed/thesis.txt (outside the repository)",
         "docs/how-to/page.md: ../nope.png",
+    ]
+
+
+@needs_git
+def test_the_page_check_finds_a_page_that_moved(tmp_path):
+    subprocess.run(["git", "init", "-q"], cwd=tmp_path, check=True)
+    (tmp_path / "docs" / "how-to").mkdir(parents=True)
+    (tmp_path / "docs" / "how-to" / "rerun.md").write_text("# Rerun\n")
+    (tmp_path / "tool.py").write_text(
+        '"""See ``docs/how-to/rerun.md`` and ``docs/rerun.md``."""\nOUT = "docs/knot.png"\n'
+    )
+    (tmp_path / "CHANGELOG.md").write_text("- docs/training.md became a tutorial\n")
+    subprocess.run(["git", "add", "."], cwd=tmp_path, check=True)
+    assert missing_doc_pages(tmp_path, tracked_files(tmp_path)) == [
+        "tool.py:1: docs/rerun.md",
+        "tool.py:2: docs/knot.png",
     ]

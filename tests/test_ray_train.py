@@ -146,7 +146,7 @@ def test_final_eval_workers_take_the_ray_address():
 
 
 def test_bytes_per_step_are_the_obs_and_action_sizes():
-    """The figures docs/scaling.md quotes: 88 float32 observations, 12 float32 actions, about 1 kB back."""
+    """The figures docs/explanation/scaling.md quotes: 88 float32 observations, 12 float32 actions, about 1 kB back."""
     from knotenv.bench.ray_scaling import bytes_per_step
 
     b = bytes_per_step()

@@ -92,8 +92,8 @@ def test_equality_forces_follow_the_physics_stepped_outside_the_wrapper():
 def _pull_end0(hold: float, force: float, steps: int = 5) -> bool:
     """Pull yarn end 0 with ``force`` N in -y while the handler holds it; is the handler still holding?"""
     # the standard model: a free end yanked at 0.3 N whips its joints past 90 deg, where fast's hinge pairs are
-    # singular (docs/model.md), and at fast's 0.833 ms step the 24 ball joints go unstable too; this checks the
-    # handler, not that limit
+    # singular (docs/explanation/model.md), and at fast's 0.833 ms step the 24 ball joints go unstable too; this checks
+    # the handler, not that limit
     cfg = make_config({"weaver.handler_hold": hold}, fidelity="standard")
     sim = Simulator(cfg)
     sim.set_ctrl(sim.ctrl_default)

@@ -1,4 +1,4 @@
-"""What Ray costs and gives on this machine, measured in one run (figures for docs/scaling.md).
+"""What Ray costs and gives on this machine, measured in one run (figures for docs/explanation/scaling.md).
 
     python -m knotenv.bench.ray_scaling --episodes 8 --repeats 3 --steps 6144 --json docs/results/ray_bench.json
 

@@ -19,7 +19,7 @@ def add_ray_argument(p: argparse.ArgumentParser, what: str) -> None:
         const="local",
         metavar="auto|ADDRESS",
         help=f"{what}: alone = this machine (or its running cluster), auto = the running cluster, HOST:PORT = that "
-        "head node (needs the [ray] extra; docs/scaling.md)",
+        "head node (needs the [ray] extra; docs/how-to/ray.md)",
     )
 
 

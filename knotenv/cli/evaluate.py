@@ -4,7 +4,7 @@
     python -m knotenv.cli.evaluate --episodes 200 --randomize 1 --fidelity fast --ray --workers 8
 
 Episode ``i`` of every policy uses seed ``SEED + i``; the report (one table, optionally JSON) is
-:func:`knotenv.eval.harness.evaluate`'s. See ``docs/evaluation.md``.
+:func:`knotenv.eval.harness.evaluate`'s. See ``docs/how-to/evaluate.md``.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ fidelity) to a temporary ``.rrd``, opens it in the native viewer with its defaul
 quits), and scales the picture to ``--width`` pixels. Without ``DISPLAY`` it starts ``Xvfb`` on a
 free display number; the viewer then renders with Mesa's software Vulkan driver (lavapipe). On
 Debian: ``apt-get install -y xvfb mesa-vulkan-drivers``. The viewer's own gRPC server is bound
-to loopback on a free port. See ``docs/rerun.md``.
+to loopback on a free port. See ``docs/how-to/rerun.md``.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ are the same command::
 The config (YAML over the typed defaults of ``knotenv.training.config``, then
 the flags, then ``key=value`` overrides) is checked completely before anything
 runs; a bad key or value exits with status 2 and a message naming the field.
-See ``docs/training.md``.
+See ``docs/tutorials/train-and-evaluate.md``.
 """
 
 from __future__ import annotations

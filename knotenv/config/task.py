@@ -116,7 +116,8 @@ class ActionConfig:
     ``delta``: each step moves each target by at most ``action × speed × control period``, from the home
     targets at reset, clipped to the range; an exploring policy then cannot throw a drive across its range.
     The thesis gives no drive speeds (Ch. 6): the speeds are design assumptions, each about the fastest
-    target speed the scripted symmetric and asymmetric plans use, so delta mode can replay them (docs/action-modes.md).
+    target speed the scripted symmetric and asymmetric plans use, so delta mode can replay them
+    (docs/explanation/action-modes.md).
     """
 
     mode: str = F("absolute", choices=ACTION_MODES, doc="absolute targets or rate-limited target steps")

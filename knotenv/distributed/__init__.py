@@ -1,7 +1,7 @@
 """Running knotenv on a Ray cluster: distributed evaluation, SB3 rollouts in Ray actors, Tune sweeps.
 
 Ray is an optional dependency (``pip install -e ".[ray]"``); nothing here is imported by the
-serial code paths. See ``docs/scaling.md``.
+serial code paths. See ``docs/explanation/scaling.md``.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ sends each actor its slice of the pending seeds and options. Because every group
 exactly the trajectories of one ``DummyVecEnv`` over the same ``n`` env factories.
 
 Per step each actor receives its actions and returns observations, rewards, dones and infos; no
-model weights move (docs/scaling.md has the byte counts). A dead actor is not replaced mid-rollout:
+model weights move (docs/explanation/scaling.md has the byte counts). A dead actor is not replaced mid-rollout:
 the run stops and ``train.py --resume`` continues it from its last checkpoint.
 """
 

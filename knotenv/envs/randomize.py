@@ -22,7 +22,7 @@ Sources. The level-1 numbers are the tolerances of a well-kept hand-knotting loo
 30 mm nominal, the pile handler's placement); level 2 is about twice each. The friction range is the
 dry wool-on-textile band of Morton & Hearle, *Physical Properties of Textile Fibres* (4th ed., 2008,
 §25.5, Table 25.8: 0.3 with the scales to 0.5 against, up to 0.6–0.8 on swollen surfaces); EI spans
-the 0.1–1 cN·mm² measured for wool yarns (docs/model.md). Nominal values: ``knotenv/config.py``.
+the 0.1–1 cN·mm² measured for wool yarns (docs/explanation/model.md). Nominal values: ``knotenv/config.py``.
 
 Level 3 is level 2's tolerances plus the disturbances of :mod:`knotenv.envs.disturb`: Gaussian noise on the
 observed yarn and warp keypoints, an actuator delay and yarn slip in a closing grasp (``disturb.*`` in

@@ -6,7 +6,7 @@ Function use::
     report = evaluate(["scripted-symmetric", "random"], "knotenv/SymmetricKnot-v0", episodes=20, seed=0,
                       randomize=0, fidelity="standard", json_out="eval.json")
 
-CLI (see ``docs/evaluation.md``)::
+CLI (see ``docs/how-to/evaluate.md``)::
 
     python -m knotenv.cli.evaluate --policy scripted-symmetric --policy random --episodes 20 --json eval.json
 
@@ -131,7 +131,7 @@ def evaluate_policy(
     recorder_factory: Callable | None = None,
     record_episodes: int | None = None,
 ) -> dict:
-    """Figures for one policy (see ``docs/evaluation.md``).
+    """Figures for one policy (see ``docs/reference/results-schema.md``).
 
     ``policy``: a spec (see :func:`policies.loading.load_policy`), a policy object, or a factory ``env -> policy``.
     ``recorder_factory(i)`` returns a recorder for episode ``i`` (``on_reset``, ``on_step``, ``close``); it is

@@ -38,7 +38,7 @@ def _mean(xs: Sequence[float]) -> float | None:
 
 
 def summarize(episodes: Sequence[dict]) -> dict:
-    """Per-policy figures from :func:`knotenv.cli.evaluate.run_episode` records (see docs/evaluation.md)."""
+    """Per-policy figures from :func:`knotenv.cli.evaluate.run_episode` records (docs/reference/results-schema.md)."""
     n = len(episodes)
     if n < 1:
         raise ValueError("summarize needs at least one episode")

@@ -12,7 +12,7 @@ warp), so the knot and the loom always agree.
 
 Mechanism speeds, forces and masses are design assumptions (the thesis gives the
 mechanism types, not their drive data); they are chosen for a small desktop
-loom and documented in ``docs/loom.md``.
+loom and documented in ``docs/explanation/loom.md``.
 """
 
 from __future__ import annotations
@@ -186,7 +186,8 @@ class LoomSimConfig:
     neighbour_knots: bool = F(
         True,
         doc="knots stay on the warps: each knot after the first of a row is tied beside the previous verified "
-        "knot, left in its final shape as static yarn (fell.neighbour_knot; docs/loom.md); False: every knot alone",
+        "knot, left in its final shape as static yarn (fell.neighbour_knot; docs/explanation/loom.md); False: "
+        "every knot alone",
     )
 
 
@@ -194,7 +195,7 @@ class LoomSimConfig:
 class FaultConfig:
     """Injected mechanism faults, each drawn per event from the loom env's seeded RNG (same seed, same faults).
 
-    What the controller sees decides the effect (docs/loom.md, "Faults"):
+    What the controller sees decides the effect (docs/explanation/loom.md, "The colour is physical"):
 
     * a Geneva slip is *not* detected (the controller counts driver turns, the wheel has no encoder): the
       handler ends one handling further, so the weaver is presented an empty handling (no pile: a failed

@@ -6,7 +6,7 @@ yarn–fell, yarn–finger tip, yarn–pusher and spreader–warp, and, where th
 has one, the neighbour knot with the yarn, finger tips, spreader and pusher.
 Warps never touch the fell (they pass through the woven carpet), the neighbour
 knot or each other, and the finger links pass the warp sheet without contact
-(see docs/model.md).
+(see docs/explanation/model.md).
 """
 
 import mujoco

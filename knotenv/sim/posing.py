@@ -1,7 +1,7 @@
 """Set a capsule chain's joint angles so its centre-line follows a given polyline.
 
 Used to present the pile in the shape the pile preparation system hands over
-(an inverted U in front of the target warps, see docs/model.md). Pure
+(an inverted U in front of the target warps, see docs/explanation/model.md). Pure
 kinematics on top of the compiled model: no stepping.
 """
 

@@ -121,7 +121,8 @@ class Simulator(GraspLogic):
         self.ctrl_default = np.array([a.home for a in self.actuators])
         d = self.data
         # Views into MjData's fixed-size arrays and warning counters, made once: each attribute access builds a
-        # new numpy view, and the per-step reads below are a good part of the env's own time (docs/benchmarks.md).
+        # new numpy view, and the per-step reads below are a good part of the env's own time
+        # (docs/explanation/speed-levers.md).
         self._views = _Views(d.qpos, d.qvel, d.qacc, d.geom_xpos, d.geom_xmat, d.eq_active)
         w = mujoco.mjtWarning
         self._bad_state = tuple(d.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))

@@ -1,6 +1,6 @@
 """Training with Stable-Baselines3: typed config, env building, callbacks, the run folder.
 
-``train.py`` (repo root) is the command line; ``docs/training.md`` the guide.
+``train.py`` (repo root) is the command line; ``docs/tutorials/train-and-evaluate.md`` the guide.
 Modules import SB3/torch lazily where they can, so ``knotenv.training.config``
 stays cheap to import (configs are checked before anything heavy loads).
 """

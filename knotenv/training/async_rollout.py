@@ -3,7 +3,7 @@
 SB3's ``collect_rollouts`` steps every sub-env once per vector step and waits for the slowest. Here an
 episode's last env step holds the whole pull test (about 1.3 s of sim time; at fast fidelity 0.5-1 s of CPU,
 a third of the episode's), so in lockstep the other sub-env's core idles for it: the main job kept only
-1.29 of its 2 cores busy (docs/training.md). :class:`AsyncPPO` collects the same rollout, ``n_steps``
+1.29 of its 2 cores busy (docs/explanation/scaling.md). :class:`AsyncPPO` collects the same rollout, ``n_steps``
 consecutive transitions of each sub-env in its own column of the rollout buffer, but each sub-env plays
 its whole column alone in its worker process (:mod:`knotenv.training.worker_rollout`), at its own pace and
 with no message per step. GAE, the PPO update and everything after the rollout are SB3's.

@@ -2,7 +2,7 @@
 
 The baseline's episodes do not depend on the trained policy, so they need not wait for it. The training
 sub-envs leave part of the cores idle (an episode's last env step holds the whole pull test, and the other
-sub-env waits for it in lockstep; docs/training.md), and a background process at the lowest CPU priority
+sub-env waits for it in lockstep; docs/explanation/scaling.md), and a background process at the lowest CPU priority
 (nice 19) plays the baseline's final-evaluation episodes in that idle time. The final evaluation then plays
 only the trained policy and takes the baseline's figures from this job (``evaluate(precomputed=...)``):
 the same episodes, seeds and figures as playing both at the end.

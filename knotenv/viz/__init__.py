@@ -7,7 +7,7 @@
 * :func:`log_carpet` — the loom-cycle carpet grid as an image
 * :mod:`knotenv.viz.serve` — the loopback-bound Rerun server and the CLIs' ``--rerun-bind``
 
-See ``docs/rerun.md`` for the entity paths and timelines. The names below are imported on first
+See ``docs/how-to/rerun.md`` for the entity paths and timelines. The names below are imported on first
 use, so ``knotenv.viz.serve`` (argument parsing) does not load the Rerun SDK.
 """
 

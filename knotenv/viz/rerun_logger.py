@@ -1,7 +1,7 @@
 """Log :func:`~knotenv.viz.frames.capture_frame` snapshots to a ``rr.RecordingStream``.
 
 World units are metres (the same numbers as ``env.unwrapped.yarn_points()``), z up.
-Entity paths (stable; ``docs/rerun.md`` lists them, tests rely on them):
+Entity paths (stable; ``docs/how-to/rerun.md`` lists them, tests rely on them):
 
 * ``world/yarn`` (LineStrips3D, real radius), ``world/yarn/tails`` (Points3D: end 0, end 1)
 * ``world/warps/w{k}`` (LineStrips3D coloured by tension), ``world/fell`` (Boxes3D), ``world/weft`` (Capsules3D)
