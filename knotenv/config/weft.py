@@ -29,11 +29,11 @@ class WeftConfig:
         "is laid far slacker than the 15 N warps)",
     )
     segments: int = F(
-        8,
+        12,
         4,
         64,
-        "capsule links of the weft across the window: 8 give one link per pitch, joints in the warp gaps where the "
-        "weft turns from behind one warp to in front of the next",
+        "capsule links of the weft (1.5 window widths long): 12 give one link per pitch, joints in the warp gaps "
+        "where the weft turns from behind one warp to in front of the next",
     )
     linear_density: float = F(2e-4, 1e-5, 1e-2, "weft mass per length before mass_scale, kg/m (cotton, ~200 tex)")
     mass_scale: float = F(
@@ -75,6 +75,14 @@ class WeftConfig:
     carrier_speed: float = F(0.5, 0.01, 5.0, "weft carrier speed through the shed, m/s (the loom's weft.speed)")
     shed_time: float = F(0.05, 0.005, 1.0, "time the heddle takes to open or change the shed in the test, s")
     beat_time: float = F(
-        0.2, 0.02, 2.0, "time the sley's dents take from above the weft to below the fell (they stop on it), s"
+        0.15, 0.02, 2.0, "time of the sley's stroke from above the weft to just above a seated knot's weft, s"
+    )
+    beat_speed: float = F(
+        5e-3,
+        1e-3,
+        1.0,
+        "speed of the sley's dents from there on, until each stops on its weft, m/s: a landing nearly at rest. "
+        "Measured (fast, L0): at 10 mm/s the weft snaps off the right tail onto the knot and overlaps the yarn by "
+        "0.24 mm; at 5 mm/s by 0.02 mm",
     )
     lock_time: float = F(0.1, 0.0, 2.0, "time the dents keep pressing once the shed has changed over the weft, s")

@@ -13,13 +13,19 @@
      fell, left to right, at ``weft.carrier_speed``, under ``weft.tension``; then it lets go of the far end,
      which the weft's tension beyond the window keeps.
   3. **Beat-up**: the sley's dents press the weft down onto the knot, each with the beat-up force of its stretch
-     of weft (``weft.beat_force_per_width`` × pitch), over ``weft.beat_time``.
-  4. **Shed changes** while the dents still press: each warp swings to the other side and crosses over the weft,
-     which locks it between the warps; the dents press ``weft.lock_time`` longer, then lift clear.
+     of weft (``weft.beat_force_per_width`` × pitch): a smooth stroke over ``weft.beat_time`` to just above a
+     seated knot, then on at ``weft.beat_speed`` until each dent stops on its weft.
+  4. **Shed closes** while the dents still press: every warp swings back into the sheet's plane. The weft, behind
+     the front layer's warps and in front of the back layer's, now weaves between them in a zigzag its tension
+     keeps (the crimp of a woven weft), and its friction on the warps holds it. The dents press
+     ``weft.lock_time`` longer, then lift clear. (A shed that *changes* would cross the warps over the weft, which
+     needs a warp that bends within the weft's height above the fell; the scene's warp links are 10 mm or longer,
+     so the closed shed is the lock this scene can represent.)
   5. The pulls.
 
-The deepest overlap of the weft with the yarn over every frame of steps 2 to 4 is measured (``penetration`` in the
-result); the test fails if it exceeds the contact margin the yarn is allowed (:data:`MAX_PENETRATION`).
+The deepest overlap of the weft with the yarn over every frame of steps 2 and 3 is measured (``penetration`` in the
+result); the test fails if it exceeds the contact margin, the width of ``sim.contact_solimp`` over which the scene's
+contacts stiffen (0.1 mm): the weft never appears inside the yarn. ``locked_penetration`` counts step 4 too.
 """
 
 from __future__ import annotations
@@ -34,21 +40,22 @@ from knotenv.knots.catalog import HOLD_TESTS
 from knotenv.knots.pulltest import PullResult, pull_test
 from knotenv.knots.state import observe_knot
 from knotenv.sim.simulator import Simulator
-from knotenv.sim.weft import DENT_RADIUS, PARK_CLEAR, park_z, window_width
+from knotenv.sim.weft import DENT_RADIUS, PARK_CLEAR, park_z, weft_length, window_width
 
-# m: the weft may overlap the yarn by at most this at any frame of its insertion and beat: the depth the scene's
-# stiff contacts take at the forces of a beat-up (sim.contact_solimp's width, 0.1 mm)
-MAX_PENETRATION = 1e-4
-LIFT_TIME = 0.05  # s: the dents lift clear of the weft before the pulls
+LIFT_TIME = 0.1  # s: the dents lift clear of the weft before the pulls
+OVERTRAVEL = 0.3e-3  # m: the dents' lowest target lies this far into a weft lying on the fell (the loom's overtravel)
 SETTLE_TIME = 0.02  # s: the carrier waits, holding the weft's end, before it lets go
 
 
 @dataclasses.dataclass(frozen=True)
 class WeftPlacement:
-    """How the weft came to lie over the knot: the deepest weft–yarn overlap (m) over insertion and beat, the weft's
-    lowest centre height above the fell over the knot's pair (m), the front layer's warps, and sim time used (s)."""
+    """How the weft came to lie over the knot: the deepest weft–yarn overlap (m) over insertion and beat (the test
+    fails above the contact margin, ``sim.contact_solimp``'s width), the deepest one also counting the shed change
+    and the lift (the locked weft presses the knot, m), the weft's lowest centre height above the fell over the
+    knot's pair (m), the front layer's warps, and the sim time used (s)."""
 
     penetration: float
+    locked_penetration: float
     weft_height: float
     front: tuple[int, ...]
     duration: float
@@ -90,9 +97,13 @@ def place_weft(
     yarn = sim.yarn_geoms
     worst = 0.0
     width = window_width(c)
+    travel = 0.5 * (width + weft_length(c))  # the far end from the window's left edge to the weft's centred place
     z0 = park_z(c)
     dent_top = z0 + c.weft.radius + DENT_RADIUS + PARK_CLEAR
-    dent_low = c.fell.z_top - 2e-3  # below the fell: every dent stops on its weft
+    # the lowest a dent goes: pressing a weft that lies on the fell (OVERTRAVEL into it), so no dent ever passes
+    # below its weft; over the knot every dent stops higher, on its weft
+    dent_low = c.fell.z_top + 2 * c.weft.radius + DENT_RADIUS - OVERTRAVEL
+    dent_near = c.fell.z_top + c.task.seated_height + 2 * c.weft.radius + DENT_RADIUS  # over a seated knot's weft
 
     def run(duration: float, update: Callable[[float], None], measure: bool) -> bool:
         nonlocal worst
@@ -118,24 +129,29 @@ def place_weft(
         rig.shed(m, layer, s_open * f)
 
     def carry(f):  # a smooth start and stop: the weft is at rest when the carrier lets go
-        d.mocap_pos[rig.carrier, 0] = -0.5 * width + f * f * (3.0 - 2.0 * f) * width
+        d.mocap_pos[rig.carrier, 0] = -0.5 * width + f * f * (3.0 - 2.0 * f) * travel
 
-    def beat(f):  # a smooth stroke: the dents land on the knot slowly
-        rig.dents_to(d, dent_top + f * f * (3.0 - 2.0 * f) * (dent_low - dent_top))
+    def approach(f):  # a smooth stroke down to just above a seated knot
+        rig.dents_to(d, dent_top + f * f * (3.0 - 2.0 * f) * (dent_near - dent_top))
 
-    def change(f):
-        rig.shed(m, layer, s_open * (1.0 - 2.0 * f))
+    def beat(f):  # then slowly, so the dents land on the knot nearly at rest
+        rig.dents_to(d, dent_near + f * (dent_low - dent_near))
+
+    def close(f):
+        rig.shed(m, layer, s_open * (1.0 - f))
 
     ok = run(wc.shed_time, shed, False)
-    ok = ok and run(1.5 * width / wc.carrier_speed, carry, True)  # (the smooth profile's peak: 1.5 x the mean)
+    ok = ok and run(1.5 * travel / wc.carrier_speed, carry, True)  # (the smooth profile's peak: 1.5 x the mean)
     ok = ok and run(SETTLE_TIME, lambda f: None, True)
     if ok:
         d.eq_active[rig.carry] = 0
         rig.tension(d, both=True)
-    ok = ok and run(wc.beat_time, beat, True)
-    ok = ok and run(wc.shed_time, change, True)
+    ok = ok and run(wc.shed_time, close, True)
+    ok = ok and run(wc.beat_time, approach, True)
+    ok = ok and run((dent_near - dent_low) / wc.beat_speed, beat, True)
     ok = ok and run(wc.lock_time, lambda f: None, True)
-    ok = ok and run(LIFT_TIME, lambda f: rig.dents_to(d, dent_low + f * (dent_top - dent_low)), False)
+    beat_depth = worst
+    ok = ok and run(LIFT_TIME, lambda f: rig.dents_to(d, dent_low + f * (dent_top - dent_low)), True)
     if not ok:
         return None
     pts = rig.points(d)
@@ -145,10 +161,11 @@ def place_weft(
     over = (pts[:, 0] > xl - c.warp.pitch / 2) & (pts[:, 0] < xr + c.warp.pitch / 2)
     height = float(pts[over, 2].min() - c.fell.z_top) if over.any() else float("nan")
     reason = None
-    if worst > MAX_PENETRATION:
-        reason = f"weft penetrated the yarn by {worst * 1e3:.2f} mm (limit {MAX_PENETRATION * 1e3:.2f})"
+    limit = c.sim.contact_solimp[2]
+    if beat_depth > limit:
+        reason = f"weft penetrated the yarn by {beat_depth * 1e3:.3f} mm (contact margin {limit * 1e3:.2f} mm)"
     front = tuple(int(k) for k in np.flatnonzero(layer < 0))
-    return WeftPlacement(worst, height, front, sim.time - t0, reason)
+    return WeftPlacement(beat_depth, worst, height, front, sim.time - t0, reason)
 
 
 def run_hold_test(
@@ -222,6 +239,7 @@ def hold_summary(res: PullResult, placed: WeftPlacement | None) -> dict:
     if placed is not None:
         out["weft"] = {
             "penetration": float(placed.penetration),
+            "locked_penetration": float(placed.locked_penetration),
             "height": float(placed.weft_height),
             "front_warps": list(placed.front),
         }

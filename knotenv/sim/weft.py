@@ -29,7 +29,7 @@ from knotenv.sim.common import FELL, KNOT, RGBA, SLEY, WARP, WEFT, YARN, collisi
 
 PREFIX = "weft/"
 PARK_CLEAR = 1e-3  # m: the dents wait this far above the parked weft
-DENT_RADIUS = 0.3e-3  # m: half the height of a dent's pressing edge
+DENT_RADIUS = 0.6e-3  # m: half the height of a dent's pressing edge (thicker than the weft: it cannot pass it)
 DENT_DEPTH = 4e-3  # m: half a dent's depth along y: it spans the shed, so the weft cannot roll out from under it
 DENT_MASS = 2e-3  # kg: a dent with its share of the comb (a crutch: light, so it follows its servo)
 DENT_KP_TRAVEL = 0.5e-3  # m: a dent's servo error at which its force saturates (sets its kp)
@@ -39,6 +39,11 @@ WEFT_AFFINITY = YARN | WARP | FELL | KNOT | SLEY  # the weft touches the pile, t
 def window_width(cfg: KnotEnvConfig) -> float:
     """Width of the window's fell and weft, m (the fell's, :func:`knotenv.sim.scene.build_scene`)."""
     return (2 * cfg.warp.n_neighbours + 4) * cfg.warp.pitch
+
+
+def weft_length(cfg: KnotEnvConfig) -> float:
+    """Length of the weft chain, m: 1.5 window widths, so its ends lie beyond the outer warps however it bends."""
+    return 1.5 * window_width(cfg)
 
 
 def dent_x(cfg: KnotEnvConfig) -> np.ndarray:
@@ -62,11 +67,11 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
     width = window_width(cfg)
     n = wc.segments
-    seg = width / n
+    seg = weft_length(cfg) / n
     z = park_z(cfg)
     mass = wc.linear_density * seg * wc.mass_scale
     stiff = 1e-9 / seg  # bending stiffness of a cotton weft, EI ~ 1e-9 N·m² (about a tenth of the wool pile's)
-    parent = spec.worldbody.add_body(name="w0", pos=[-1.5 * width, 0.0, z], gravcomp=1.0)
+    parent = spec.worldbody.add_body(name="w0", pos=[-0.5 * width - weft_length(cfg), 0.0, z], gravcomp=1.0)
     parent.add_freejoint(name="w0_free")
     for i in range(n):
         if i:
