@@ -78,4 +78,20 @@ class DisturbConfig:
     )
 
 
-__all__ = ["START_MODES", "UNIFORM", "DisturbConfig", "StartConfig"]
+@dataclass
+class CurriculumConfig:
+    """The reverse curriculum's schedule (knotenv.envs.curriculum.ReverseCurriculum; a training section, not the
+    env's). RFCL (ICLR 2024) moves a demonstration's start back once it succeeds in most of a few episodes."""
+
+    threshold: float = F(0.8, 0.01, 1.0, "success rate over the window from one start that moves that start back")
+    window: int = F(10, 1, 10000, "episodes from one start that its success rate is taken over")
+    step_size: int = F(10, 1, 10000, "env steps (10 ms each) a start moves back towards the demonstration's reset")
+    start_back: int = F(10, 0, 100000, "each demonstration's first start: this many steps before its last stored step")
+    pick: str = F(
+        "balanced",
+        choices=("balanced", "uniform"),
+        doc="which demonstration an episode starts from: the one with the fewest episodes, or drawn uniformly",
+    )
+
+
+__all__ = ["START_MODES", "UNIFORM", "CurriculumConfig", "DisturbConfig", "StartConfig"]

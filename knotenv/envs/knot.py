@@ -192,6 +192,7 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
     def _new_episode(self):
         """The episode's bookkeeping at its start, from the simulator's state now (a demo start then overwrites
         what it stored: :meth:`DemoStart._restore_book`)."""
+        self._pull = None  # (before the gap: it reads whether a pull test ran)
         self._capture()
         self._knot = self._observe_knot()
         self._since_check = 0
@@ -200,7 +201,6 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
         self._released_since = None
         self._loose_since = None
         self._first_grasp = None
-        self._pull = None
         self._pull_start = None
         self._gap_at_pull = float("nan")
         self._failure = None
