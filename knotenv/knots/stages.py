@@ -51,7 +51,11 @@ def _warp_plans(spec: KnotSpec) -> tuple[tuple[str, int], ...]:
 
 def stage_names(spec: KnotSpec | str) -> tuple[str, ...]:
     """The knot's stages, first to last (the last is always ``"holds"``)."""
-    spec = catalog.get(spec) if isinstance(spec, str) else spec
+    return _stage_names(catalog.get(spec) if isinstance(spec, str) else spec)
+
+
+@functools.cache
+def _stage_names(spec: KnotSpec) -> tuple[str, ...]:
     warp_stages = tuple(f"{'wrap' if n >= 2 else 'pass'}_{ORDINALS[i]}" for i, (_, n) in enumerate(_warp_plans(spec)))
     return warp_stages + FINAL_STAGES
 
@@ -103,16 +107,18 @@ def warps_done(spec: KnotSpec, word, wraps) -> int:
     a warp the knot passes once is done when the observed word's crossings on it are the knot's. The wrapped warps
     count in any order; the passed one only after them.
     """
-    observed: dict[str, list[str]] = {"L": [], "R": []}
-    for c in word:
-        c = str(c)
-        observed.setdefault(c[0], []).append(c)
-    turns = {"L": float(wraps[0]), "R": float(wraps[1])}
+    turns = (float(wraps[0]), float(wraps[1]))
     best = 0
-    for per in _word_sets(spec):
+    for groups in _plans(spec, tuple(map(str, word))):
         n = 0
-        for group in _groups(per):
-            hits = sum(_done(w, per[w], observed, turns) for w in group)
+        for group in groups:
+            hits = 0
+            for warp, sense, word_ok in group:
+                if sense == 0.0:  # a pass: the word decides
+                    hits += word_ok
+                else:
+                    t = turns[warp]
+                    hits += sense * t > 0 and abs(t) >= WRAP_TURNS
             n += hits
             if hits < len(group):
                 break
@@ -120,11 +126,28 @@ def warps_done(spec: KnotSpec, word, wraps) -> int:
     return best
 
 
-def _done(warp: str, need: tuple[str, ...], observed: dict, turns: dict) -> bool:
-    if len(need) < 2:
-        return tuple(observed.get(warp, ())) == need
-    expected = sum(map(half_turn, need))
-    return expected * turns[warp] > 0 and abs(turns[warp]) >= WRAP_TURNS
+@functools.lru_cache(maxsize=4096)
+def _plans(spec: KnotSpec, word: tuple[str, ...]):
+    """For each accepted orientation of the knot: its warp groups (most crossings first), each warp as
+    (index 0/1, the wrap's sense or 0.0 for a pass, whether ``word``'s crossings on it are the knot's). The word
+    changes rarely, the wraps every step: this caches the word's part."""
+    observed: dict[str, tuple[str, ...]] = {w: tuple(c for c in word if c[0] == w) for w in ("L", "R")}
+    out = []
+    for per in _word_sets(spec):
+        groups = []
+        for group in _groups(per):
+            groups.append(
+                tuple(
+                    (
+                        0 if w == "L" else 1,
+                        (1.0 if sum(map(half_turn, per[w])) > 0 else -1.0) if len(per[w]) >= 2 else 0.0,
+                        observed[w] == per[w],
+                    )
+                    for w in group
+                )
+            )
+        out.append(tuple(groups))
+    return tuple(out)
 
 
 def _groups(per: dict[str, tuple[str, ...]]) -> list[list[str]]:
