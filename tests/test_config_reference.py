@@ -53,7 +53,8 @@ def test_every_field_has_a_doc_without_history(tree):
     "doc",
     [
         "",
-        "physics timestep, s; 0.25 ms until a later change",
+        "physics timestep, s; 0.25 ms until 2026-12",
+        "the step was 0.25 ms until the hinge pairs came",
         "the step of " + "sess" + "ion 19",  # the word itself is never written
         "time constant, s (measured in the wrap phase)",
         "the knot check cadence of be53ae8",
@@ -65,8 +66,15 @@ def test_the_doc_check_refuses_an_empty_doc_or_history(doc):
     assert ref.doc_problems(doc)
 
 
-def test_the_doc_check_accepts_a_doc_that_says_what_unit_and_why():
-    assert ref.doc_problems("physics timestep, s: 2 x the 1/3000 s standard step, since the knot holds there") == []
+@pytest.mark.parametrize(
+    "doc",
+    [
+        "physics timestep, s: 2 x the 1/3000 s standard step, since the knot holds there",
+        "speed of the dents from there on, until each stops on its weft, m/s",
+    ],
+)
+def test_the_doc_check_accepts_a_doc_that_says_what_unit_and_why(doc):
+    assert ref.doc_problems(doc) == []
 
 
 @pytest.mark.parametrize(

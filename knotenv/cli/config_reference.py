@@ -58,7 +58,9 @@ _UNIT_RE = re.compile(r", (" + "|".join(re.escape(u) for u in UNITS) + r")(?=$|[
 # What a field doc must not hold: the history of its measurements belongs in the changelog and commit messages.
 HISTORY = {
     "a work period": re.compile(r"\bsess(ion)s?\b", re.IGNORECASE),  # spelled so the word itself is not written
-    "'until ...'": re.compile(r"\buntil\b", re.IGNORECASE),
+    "'until ...' of an old value": re.compile(
+        r"\b(was|were|used)\b[^;:]{0,80}? until\b|\buntil (recently|now|then|v?\d)", re.IGNORECASE
+    ),
     "'measured in ...'": re.compile(r"\bmeasured (in|at|on)\b", re.IGNORECASE),
     "a commit hash": re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b"),
     "a run's ordinal": re.compile(r"\b(first|second|third|fourth|fifth|last) (run|bench|round)\b", re.IGNORECASE),
