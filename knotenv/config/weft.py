@@ -81,8 +81,7 @@ class WeftConfig:
         5e-3,
         1e-3,
         1.0,
-        "speed of the sley's dents from there on, until each stops on its weft, m/s: a landing nearly at rest. "
-        "Measured (fast, L0): at 10 mm/s the weft snaps off the right tail onto the knot and overlaps the yarn by "
-        "0.24 mm; at 5 mm/s by 0.02 mm",
+        "speed of the sley's dents from there on, until each stops on its weft, m/s: a landing nearly at rest; at "
+        "twice this speed the weft snaps off the right tail onto the knot and overlaps the yarn by 0.24 mm",
     )
     lock_time: float = F(0.1, 0.0, 2.0, "time the dents keep pressing once the shed has changed over the weft, s")
