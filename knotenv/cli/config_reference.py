@@ -17,7 +17,7 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-from knotenv.config import make_config
+from knotenv.config import ConfigError, make_config
 from knotenv.loom.config import LoomConfig
 from knotenv.training.config import TrainConfig
 
@@ -123,8 +123,22 @@ def fmt(value) -> str:
     return str(value)
 
 
-def _range(f: dataclasses.Field) -> str:
+def _checked(f: dataclasses.Field, path: str, default) -> str:
+    """The rule of a field with its own check, in the words of the check's refusal of an empty value."""
+    probe = () if isinstance(default, tuple) else ""
+    try:
+        f.metadata["check"](path, probe)
+    except ConfigError as e:
+        return re.sub(r"^\S+ (is not allowed; )?", "", str(e))
+    except (TypeError, ValueError):  # a check that cannot word its rule for an empty value
+        return ""
+    return ""
+
+
+def _range(f: dataclasses.Field, path: str = "", default=None) -> str:
     meta = f.metadata
+    if meta.get("check") is not None:
+        return _checked(f, path, default)
     if meta.get("choices") is not None:
         return " | ".join(f"`{c}`" for c in meta["choices"])
     lo, hi = meta.get("lo"), meta.get("hi")
@@ -155,7 +169,7 @@ def _table(tree: str, name: str, section, rows: list[Row], with_fast: bool) -> l
         cells = [f"`{r.path}`", f"`{r.field.type}`", fmt(r.default)]
         if with_fast:
             cells.append("" if r.fast is None else fmt(r.fast))
-        cells += [_range(r.field), unit_of(doc), doc]
+        cells += [_range(r.field, r.path, r.default), unit_of(doc), doc]
         out.append("| " + " | ".join(_cell(c) for c in cells) + " |")
     return out + [""]
 
