@@ -290,77 +290,37 @@ def test_rerun_target_naming():
     assert ev.rerun_target("spawn", 2, 4) == "spawn" and ev.rerun_target("serve", 0, 1) == "serve"
 
 
+def _recorded(specs, episodes, rerun, **kwargs):
+    """Evaluate short fast episodes from seed 0, recording with :class:`FakeRecorder`."""
+    kw = {"seed": 0, "fidelity": "fast", "config": SHORT, "progress": False, "console": quiet()}
+    return ev.evaluate(specs, ENV, episodes=episodes, rerun=rerun, recorder_cls=FakeRecorder, **kw, **kwargs)
+
+
 def test_rerun_records_first_k_episodes_with_fake_factory(tmp_path, monkeypatch):
     monkeypatch.setattr(ev, "_default_recorder_cls", lambda: pytest.fail("knotenv.viz must not be imported"))
     FakeRecorder.made = []
     target = str(tmp_path / "ep.rrd")
-    rep = ev.evaluate(
-        ["random"],
-        ENV,
-        episodes=3,
-        seed=0,
-        fidelity="fast",
-        config=SHORT,
-        rerun=target,
-        rerun_episodes=2,
-        progress=False,
-        recorder_cls=FakeRecorder,
-        console=quiet(),
-    )
+    rep = _recorded(["random"], 3, target, rerun_episodes=2)
     made = FakeRecorder.made
     assert [r.target for r in made] == [str(tmp_path / "ep_ep0.rrd"), str(tmp_path / "ep_ep1.rrd")]
     assert all(r.closed and r.resets == 1 for r in made)
     assert [r.steps for r in made] == [e["steps"] for e in rep["policies"]["random"]["per_episode"][:2]]
 
     FakeRecorder.made = []
-    ev.evaluate(
-        ["random"],
-        ENV,
-        episodes=1,
-        seed=0,
-        fidelity="fast",
-        config=SHORT,
-        rerun=target,
-        progress=False,
-        recorder_cls=FakeRecorder,
-        console=quiet(),
-    )
+    _recorded(["random"], 1, target)
     assert [r.target for r in FakeRecorder.made] == [target]
 
 
 def test_rerun_live_target_uses_one_recorder_and_policies_get_own_files(tmp_path):
     FakeRecorder.made = []
-    ev.evaluate(
-        ["random", "scripted-symmetric"],
-        ENV,
-        episodes=2,
-        seed=0,
-        fidelity="fast",
-        config=SHORT,
-        rerun="serve",
-        progress=False,
-        recorder_cls=FakeRecorder,
-        console=quiet(),
-    )
+    _recorded(["random", "scripted-symmetric"], 2, "serve")
     assert len(FakeRecorder.made) == 1
     rec = FakeRecorder.made[0]
     assert rec.target == "serve" and rec.resets == 4 and rec.closed
 
     FakeRecorder.made = []
     target = str(tmp_path / "x.rrd")
-    ev.evaluate(
-        ["random", "scripted-symmetric"],
-        ENV,
-        episodes=2,
-        seed=0,
-        fidelity="fast",
-        config=SHORT,
-        rerun=target,
-        rerun_episodes=1,
-        progress=False,
-        recorder_cls=FakeRecorder,
-        console=quiet(),
-    )
+    _recorded(["random", "scripted-symmetric"], 2, target, rerun_episodes=1)
     assert [r.target for r in FakeRecorder.made] == [
         str(tmp_path / "x_random.rrd"),
         str(tmp_path / "x_scripted-symmetric.rrd"),
@@ -466,16 +426,7 @@ def test_scripted_symmetric_end_to_end():
 def test_a_loose_knot_is_reported_as_too_loose_end_to_end():
     """On a 16-segment chain at the 0.2 ms step the knot holds both pulls but does not seat: the harness must
     say exactly that."""
-    f = ev.evaluate_policy(
-        "scripted-symmetric",
-        ENV,
-        episodes=1,
-        seed=0,
-        randomize=0,
-        fidelity="fast",
-        config=LOOSE_16,
-        progress=False,
-    )
+    f = ev.evaluate_policy("scripted-symmetric", ENV, 1, 0, fidelity="fast", config=LOOSE_16, progress=False)
     assert f["success_rate"] == 0.0 and f["successes"] == 0
     assert f["holds_rate"] == 1.0
     [reason] = f["failure_reasons"]

@@ -76,19 +76,24 @@ def test_sample_keeps_thin_lines():
     assert not plain.any()
 
 
-def test_text_refusals(tmp_path):
-    empty = tmp_path / "empty.txt"
-    empty.write_text("# palette: R=#ff0000\n\n")
+def test_an_empty_text_file_is_refused(tmp_path):
+    (tmp_path / "empty.txt").write_text("# palette: R=#ff0000\n\n")
     with pytest.raises(PatternError, match="empty"):
-        load_pattern(empty)
-    with pytest.raises(PatternError, match=r"unknown colour character 'X'"):
-        parse_text("# palette: R=#ff0000 .=#ffffff\nR.X\n")
-    with pytest.raises(PatternError, match="no '# palette"):
-        parse_text("RR\n")
-    with pytest.raises(PatternError, match="wide"):
-        parse_text("# palette: R=#ff0000\nRR\nR\n")
-    with pytest.raises(PatternError, match="#rrggbb"):
-        parse_text("# palette: R=red\nR\n")
+        load_pattern(tmp_path / "empty.txt")
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("# palette: R=#ff0000 .=#ffffff\nR.X\n", r"unknown colour character 'X'"),
+        ("RR\n", "no '# palette"),
+        ("# palette: R=#ff0000\nRR\nR\n", "wide"),
+        ("# palette: R=red\nR\n", "#rrggbb"),
+    ],
+)
+def test_text_refusals(text, match):
+    with pytest.raises(PatternError, match=match):
+        parse_text(text)
 
 
 def test_png_refusals(tmp_path):

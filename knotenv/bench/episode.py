@@ -32,6 +32,28 @@ def make_env(fidelity: str, config=None):
     return gym.make(ENV_ID, fidelity=fidelity, config=config)
 
 
+def scripted_states(fidelity: str, seed: int, level: int, after):
+    """Play the scripted symmetric episode; yield ``(n, sim)`` once ``n`` env steps are done, for each ``n`` of
+    ``after`` (increasing). Raises RuntimeError when the episode ends before the last."""
+    from knotenv.policies.loading import load_policy
+
+    env = gym.make(ENV_ID, randomize=level, fidelity=fidelity)
+    try:
+        policy = load_policy("scripted-symmetric", env)
+        obs, _ = env.reset(seed=seed)
+        for n in range(max(after) + 1):
+            if n in after:
+                yield n, env.unwrapped.sim
+            if n == max(after):
+                return
+            a, _ = policy.predict(obs)
+            obs, _, te, tr, _ = env.step(a)
+            if te or tr:
+                raise RuntimeError(f"the scripted episode ended at step {n}, before the states were taken")
+    finally:
+        env.close()
+
+
 def read_timers(data) -> np.ndarray:
     """Accumulated seconds of every MuJoCo timer (MuJoCo 4 times itself; no callback needed)."""
     return np.array([data.timer[i].duration for i in range(len(TIMERS))])

@@ -15,12 +15,12 @@ from __future__ import annotations
 import argparse
 import time
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 
 import knotenv  # noqa: F401  (registers the env ids)
-from knotenv.atomic import write_json_atomic
+from knotenv.bench.episode import scripted_states
+from knotenv.bench.util import save_report
 from knotenv.config import FIDELITIES
 from knotenv.sim.scene import build_scene
 
@@ -93,24 +93,12 @@ def step_cost(m, d, steps: int = 2, repeats: int = 15) -> tuple[float, int]:
 
 
 def probe(fidelity: str, seed: int = 10000, level: int = 1) -> dict:
-    from knotenv.policies.loading import load_policy
-
-    env = gym.make("knotenv/SymmetricKnot-v0", randomize=level, fidelity=fidelity)
-    policy = load_policy("scripted-symmetric", env)
-    obs, _ = env.reset(seed=seed)
-    sim = env.unwrapped.sim
     rows = []
-    for i in range(max(STATE_STEPS) + 1):
-        if i in STATE_STEPS:
-            m2, d2 = rigid_weaver_copy(sim)
-            full, nv_full = step_cost(sim.model, sim.data)
-            rigid, nv_rigid = step_cost(m2, d2)
-            rows.append({"step": i, "full_us": full * 1e6, "rigid_us": rigid * 1e6, "island_nv": [nv_full, nv_rigid]})
-        a, _ = policy.predict(obs)
-        obs, _, te, tr, _ = env.step(a)
-        if te or tr:
-            raise RuntimeError(f"the scripted episode ended at step {i}, before the states were taken")
-    env.close()
+    for i, sim in scripted_states(fidelity, seed, level, STATE_STEPS):
+        m2, d2 = rigid_weaver_copy(sim)
+        full, nv_full = step_cost(sim.model, sim.data)
+        rigid, nv_rigid = step_cost(m2, d2)
+        rows.append({"step": i, "full_us": full * 1e6, "rigid_us": rigid * 1e6, "island_nv": [nv_full, nv_rigid]})
     total = sum(r["full_us"] for r in rows) / sum(r["rigid_us"] for r in rows)
     return {"fidelity": fidelity, "seed": seed, "level": level, "states": rows, "ratio_summed": total}
 
@@ -128,9 +116,7 @@ def main(argv=None) -> int:
             f"{row['rigid_us']:5.0f} us (nv {row['island_nv'][1]}): x{row['full_us'] / row['rigid_us']:.2f}"
         )
     print(f"summed over the states: x{r['ratio_summed']:.2f}")
-    if args.json:
-        write_json_atomic(args.json, r)
-    return 0
+    return save_report(args.json, r)
 
 
 if __name__ == "__main__":

@@ -14,11 +14,11 @@ import argparse
 import json
 import time
 
-import gymnasium as gym
 import mujoco
 
 import knotenv  # noqa: F401  (registers the env ids)
-from knotenv.atomic import write_json_atomic
+from knotenv.bench.episode import scripted_states
+from knotenv.bench.util import save_report
 from knotenv.config import FIDELITIES
 
 STATE_STEPS = (60, 110, 150, 180)  # env steps of the scripted episode whose states are timed from
@@ -38,23 +38,13 @@ def _value(key: str, value):
 
 
 def mid_knot_states(fidelity: str, seed: int = 10000, level: int = 1):
-    """The env's model and copies of its data at :data:`STATE_STEPS` of a scripted episode."""
-    from knotenv.policies.loading import load_policy
-
-    env = gym.make("knotenv/SymmetricKnot-v0", randomize=level, fidelity=fidelity)
-    policy = load_policy("scripted-symmetric", env)
-    obs, _ = env.reset(seed=seed)
-    sim = env.unwrapped.sim
+    """The env's model and copies of its data after the env steps of index :data:`STATE_STEPS` of a scripted
+    episode."""
     states = []
-    for i in range(max(STATE_STEPS) + 1):
-        a, _ = policy.predict(obs)
-        obs, _, te, tr, _ = env.step(a)
-        if te or tr:
-            raise RuntimeError(f"the scripted episode ended at step {i}, before the states were taken")
-        if i in STATE_STEPS:
-            d = mujoco.MjData(sim.model)
-            mujoco.mj_copyData(d, sim.model, sim.data)
-            states.append(d)
+    for _, sim in scripted_states(fidelity, seed, level, tuple(s + 1 for s in STATE_STEPS)):
+        d = mujoco.MjData(sim.model)
+        mujoco.mj_copyData(d, sim.model, sim.data)
+        states.append(d)
     return sim.model, states
 
 
@@ -111,9 +101,7 @@ def main(argv=None) -> int:
     )
     for row in r["variants"]:
         print(f"  {json.dumps(row['options']):32s} {row['steps_per_cpu_s']:8.0f}  x{row['ratio']:.2f}")
-    if args.json:
-        write_json_atomic(args.json, r)
-    return 0
+    return save_report(args.json, r)
 
 
 if __name__ == "__main__":

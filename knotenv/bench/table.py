@@ -67,20 +67,14 @@ def print_tables(res: dict, console: Console | None = None):
                 f"{r['new_knots_per_cpu_hour']:.0f}",
             )
         con.print(lv)
-    fm = res.get("fast_model")
-    if fm:
-        con.print(
-            f"fast model, 20 segments at 0.2 ms -> now, interleaved, level 1, {len(fm['seeds'])} seed(s): "
-            f"{fm['speedup']:.3f}x less CPU per sim second; knots {fm['old_successes']}/{fm['episodes']} -> "
-            f"{fm['new_successes']}/{fm['episodes']}"
-        )
-    sm = res.get("standard_model")
-    if sm:
-        con.print(
-            f"standard model, 24 uniform segments at 0.2 ms -> now, interleaved, level 1, {len(sm['seeds'])} seed(s): "
-            f"{sm['speedup']:.3f}x less CPU per sim second; knots {sm['old_successes']}/{sm['episodes']} -> "
-            f"{sm['new_successes']}/{sm['episodes']}"
-        )
+    for key, old in (("fast_model", "20 segments"), ("standard_model", "24 uniform segments")):
+        m = res.get(key)
+        if m:
+            con.print(
+                f"{key.replace('_', ' ')}, {old} at 0.2 ms -> now, interleaved, level 1, {len(m['seeds'])} seed(s): "
+                f"{m['speedup']:.3f}x less CPU per sim second; knots {m['old_successes']}/{m['episodes']} -> "
+                f"{m['new_successes']}/{m['episodes']}"
+            )
 
     p = Table(title="vec-env throughput (scripted policy), env steps/s over all envs — median (min–max)")
     for c in ("fidelity", "DummyVecEnv(1)", "SubprocVecEnv(1)", "SubprocVecEnv(2)", "2 env / 1 env"):

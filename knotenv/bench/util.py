@@ -57,3 +57,10 @@ def _clean(obj):
 def write_json_atomic(path: str | Path, data: dict) -> Path:
     """Write ``data`` (non-finite floats as null) as JSON atomically (see :mod:`knotenv.atomic`)."""
     return _write_json_atomic(path, _clean(data))
+
+
+def save_report(path: str | Path | None, report: dict) -> int:
+    """A probe's last step: write ``report`` where ``--json`` says (if it does); the exit status 0."""
+    if path:
+        write_json_atomic(path, report)
+    return 0

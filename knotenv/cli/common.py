@@ -29,4 +29,10 @@ def fail(prefix: str, error: object, code: int = 2) -> int:
     return code
 
 
-__all__ = ["add_ray_argument", "fail", "make_parser"]
+def wrote(path: object) -> int:
+    """Say where the tool's output went; the exit status 0."""
+    print(f"wrote {path}")
+    return 0
+
+
+__all__ = ["add_ray_argument", "fail", "make_parser", "wrote"]

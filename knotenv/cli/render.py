@@ -16,8 +16,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # must precede the first mujoco import to take effect
 
-import argparse  # noqa: E402
-import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
@@ -27,6 +25,7 @@ from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 import knotenv  # noqa: E402,F401  (registers the env ids)
 from knotenv.atomic import atomic_write
+from knotenv.cli.common import fail, make_parser, wrote
 from knotenv.eval.episode import run_episode  # noqa: E402
 from knotenv.policies.loading import load_policy  # noqa: E402
 
@@ -110,7 +109,7 @@ def render_knot(
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.cli.render", description=__doc__.split("\n\n")[0])
+    p = make_parser("python -m knotenv.cli.render", __doc__)
     p.add_argument("--env", default="knotenv/SymmetricKnot-v0", help="env id (default knotenv/SymmetricKnot-v0)")
     p.add_argument("--out", default="docs/knot.png", help="PNG path (default docs/knot.png)")
     p.add_argument("--seed", type=int, default=0)
@@ -119,10 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         path = render_knot(args.env, args.out, args.seed, args.fidelity)
     except (KnotNotTiedError, ValueError, gym.error.Error) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    print(f"wrote {path}")
-    return 0
+        return fail("error", e, 1)
+    return wrote(path)
 
 
 if __name__ == "__main__":

@@ -13,16 +13,15 @@ to loopback on a free port. See ``docs/how-to/rerun.md``.
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 
 from knotenv.atomic import atomic_write
+from knotenv.cli.common import fail, make_parser, wrote
 from knotenv.viz.serve import LOOPBACK, rerun_executable
 
 
@@ -73,7 +72,7 @@ def screenshot(rrd: str, out: str, window: str = "1600x1000", width: int = 1600,
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.cli.screenshot", description=__doc__.split("\n\n")[0])
+    p = make_parser("python -m knotenv.cli.screenshot", __doc__)
     p.add_argument("--out", default="docs/rerun_frame.png")
     p.add_argument("--rrd", default=None, help="an existing recording (default: record the demo episode)")
     p.add_argument("--seed", type=int, default=0)
@@ -92,10 +91,8 @@ def main(argv=None) -> int:
         try:
             screenshot(rrd, args.out, args.window, args.width)
         except (RuntimeError, subprocess.TimeoutExpired) as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 1
-    print(f"wrote {args.out}")
-    return 0
+            return fail("error", e, 1)
+    return wrote(args.out)
 
 
 if __name__ == "__main__":

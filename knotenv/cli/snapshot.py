@@ -13,7 +13,6 @@ It is a picture of what the recording holds, not a screenshot of the Rerun viewe
 
 from __future__ import annotations
 
-import argparse
 import os
 import tempfile
 from collections import defaultdict
@@ -24,6 +23,7 @@ import pyarrow as pa
 import rerun as rr
 
 import knotenv  # noqa: F401 - registers the env ids
+from knotenv.cli.common import make_parser, wrote
 from knotenv.config import FIDELITIES
 from knotenv.viz.recorder import EpisodeRecorder
 
@@ -63,35 +63,26 @@ def _draw_body(ax, geo: dict, pose: dict, mm: float):
     def world(p):
         return (np.asarray(p) @ r_b.T + t_b) * mm
 
-    for i, (ln, tr, q) in enumerate(
-        zip(
-            geo.get("Capsules3D:lengths", []),
-            geo.get("Capsules3D:translations", []),
-            geo.get("Capsules3D:quaternions", []),
-            strict=False,
-        )
-    ):
+    for ln, tr, q, col in _parts(geo, "Capsules3D", "lengths", "translations", "quaternions"):
         a = np.asarray(tr)
         b = a + _rot(q)[:, 2] * ln
-        col = _rgb(geo["Capsules3D:colors"][i])
         ax.plot(*_clip(world(np.stack([a, b]))).T, color=col, lw=3, solid_capstyle="round")
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
     edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(corners[i] != corners[j]) == 1]
-    for i, (h, c, q) in enumerate(
-        zip(
-            geo.get("Boxes3D:half_sizes", []),
-            geo.get("Boxes3D:centers", []),
-            geo.get("Boxes3D:quaternions", []),
-            strict=False,
-        )
-    ):
+    for h, c, q, col in _parts(geo, "Boxes3D", "half_sizes", "centers", "quaternions"):
         pts = world((corners * np.asarray(h)) @ _rot(q).T + np.asarray(c))
-        col = _rgb(geo["Boxes3D:colors"][i])
         for a, b in edges:
             ax.plot(*_clip(pts[[a, b]]).T, color=col, lw=1.0)
-    for i, c in enumerate(geo.get("Ellipsoids3D:centers", [])):
+    for c, col in _parts(geo, "Ellipsoids3D", "centers"):
         p = world(np.asarray(c)[None])
-        ax.scatter(*p.T, color=_rgb(geo["Ellipsoids3D:colors"][i]), s=30, depthshade=False)
+        ax.scatter(*p.T, color=col, s=30, depthshade=False)
+
+
+def _parts(geo: dict, kind: str, *components: str):
+    """Each logged part of archetype ``kind``: its ``components`` (from ``kind:component``) and its colour."""
+    colors = geo.get(f"{kind}:colors", [])
+    for i, values in enumerate(zip(*(geo.get(f"{kind}:{c}", []) for c in components), strict=False)):
+        yield (*values, _rgb(colors[i]))
 
 
 def read_at(path: str, step: int) -> tuple[dict, dict, dict]:
@@ -221,7 +212,7 @@ def draw(out_png: str, image, at: dict, static: dict, series: dict, step: int, p
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m knotenv.cli.snapshot", description=__doc__.split("\n\n")[0])
+    p = make_parser("python -m knotenv.cli.snapshot", __doc__)
     p.add_argument("--out", default="rerun_snapshot.png")  # docs/rerun_frame.png is a viewer screenshot now
     p.add_argument("--step", type=int, default=70)
     p.add_argument("--seed", type=int, default=0)
@@ -236,8 +227,7 @@ def main(argv=None) -> int:
             p.error(f"the episode ended before step {args.step}")
         at, static, series = read_at(rrd, args.step)
     draw(args.out, image, at, static, series, args.step, phase, info)
-    print(f"wrote {args.out}")
-    return 0
+    return wrote(args.out)
 
 
 if __name__ == "__main__":

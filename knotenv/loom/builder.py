@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from knotenv.loom.config import LoomConfig
+from knotenv.sim.common import RGBA
 
 SLIDE, HINGE = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE
 BOX, CAP, CYL = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER
@@ -22,16 +23,12 @@ ARM_Z0 = 0.02  # m: arm carriage height above the fell at working height (for sh
 DRIVER_ARMATURE = 5e-6  # kg·m²: Geneva driver motor and gearbox inertia
 STOP_TIMECONST = 1e-3  # s: end stops and joint limits (>= 2 timesteps)
 GENEVA_CRANK = 0.006  # m: Geneva driver pin radius (the wheel radius follows from the slot count)
-COLORS = {
-    "warp": (0.93, 0.9, 0.82, 1),
-    "mech": (0.55, 0.6, 0.68, 1),
+COLORS = {  # what the knot scene also shows keeps its colour there (knotenv.sim.common.RGBA)
+    **{part: RGBA[part] for part in ("warp", "mech", "weft", "fell", "pile")},
     "heddle": (0.35, 0.5, 0.7, 1),
     "carrier": (0.8, 0.55, 0.2, 1),
     "wheel": (0.2, 0.2, 0.2, 1),
     "sley": (0.3, 0.6, 0.4, 1),
-    "weft": (0.85, 0.8, 0.7, 1),
-    "fell": (0.45, 0.35, 0.25, 1),
-    "pile": (0.6, 0.3, 0.7, 1),
     "knife": (0.75, 0.75, 0.8, 1),
     "cutter": (0.7, 0.2, 0.2, 1),
 }

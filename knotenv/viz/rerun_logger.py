@@ -75,37 +75,23 @@ def _shape_archetypes(shapes: list[GeomShape]) -> list:
     caps = [s for s in shapes if s.kind == "capsule"]
     sph = [s for s in shapes if s.kind == "sphere"]
     if boxes:
-        out.append(
-            rr.Boxes3D(
-                half_sizes=[s.size for s in boxes],
-                centers=[s.pos for s in boxes],
-                quaternions=[s.quat for s in boxes],
-                colors=[_rgba8(s.rgba, s.hidden) for s in boxes],
-                fill_mode=SOLID,
-            )
-        )
+        box = {"half_sizes": [s.size for s in boxes], "centers": [s.pos for s in boxes]}
+        out.append(rr.Boxes3D(**box, quaternions=[s.quat for s in boxes], **_solid(boxes)))
     if caps:
         # Rerun's capsule starts at its translation and runs along local +z for ``length``.
-        out.append(
-            rr.Capsules3D(
-                lengths=[2 * s.size[1] for s in caps],
-                radii=[s.size[0] for s in caps],
-                translations=[s.pos - _quat_rotate_z(s.quat) * s.size[1] for s in caps],
-                quaternions=[s.quat for s in caps],
-                colors=[_rgba8(s.rgba, s.hidden) for s in caps],
-                fill_mode=SOLID,
-            )
-        )
+        cap = {"lengths": [2 * s.size[1] for s in caps], "radii": [s.size[0] for s in caps]}
+        ends = [s.pos - _quat_rotate_z(s.quat) * s.size[1] for s in caps]
+        out.append(rr.Capsules3D(**cap, translations=ends, quaternions=[s.quat for s in caps], **_solid(caps)))
     if sph:
         out.append(
-            rr.Ellipsoids3D(
-                half_sizes=[[s.size[0]] * 3 for s in sph],
-                centers=[s.pos for s in sph],
-                colors=[_rgba8(s.rgba, s.hidden) for s in sph],
-                fill_mode=SOLID,
-            )
+            rr.Ellipsoids3D(half_sizes=[[s.size[0]] * 3 for s in sph], centers=[s.pos for s in sph], **_solid(sph))
         )
     return out
+
+
+def _solid(shapes) -> dict:
+    """The colours (hidden geoms transparent) and solid fill every mechanism archetype is logged with."""
+    return {"colors": [_rgba8(s.rgba, s.hidden) for s in shapes], "fill_mode": SOLID}
 
 
 class _Column:
@@ -179,30 +165,11 @@ class RerunLogger:
         model = knot_task(env_or_model).sim.model if hasattr(env_or_model, "unwrapped") else env_or_model
         s = self.stream
         f, w = frame["fell"], frame["weft"]
-        s.log(
-            "world/fell",
-            rr.Boxes3D(
-                half_sizes=[f["half_size"]],
-                centers=[f["center"]],
-                quaternions=[f["quat"]],
-                colors=[(115, 90, 64)],
-                fill_mode=SOLID,
-            ),
-            static=True,
-        )
+        box = {"half_sizes": [f["half_size"]], "centers": [f["center"]], "quaternions": [f["quat"]]}
+        s.log("world/fell", rr.Boxes3D(**box, colors=[(115, 90, 64)], fill_mode=SOLID), static=True)
         length = float(np.linalg.norm(w["end"] - w["start"]))
-        s.log(
-            "world/weft",
-            rr.Capsules3D(
-                lengths=[length],
-                radii=[w["radius"]],
-                translations=[w["start"]],
-                quaternions=[w["quat"]],
-                colors=[(217, 204, 178)],
-                fill_mode=SOLID,
-            ),
-            static=True,
-        )
+        cap = {"lengths": [length], "radii": [w["radius"]], "translations": [w["start"]], "quaternions": [w["quat"]]}
+        s.log("world/weft", rr.Capsules3D(**cap, colors=[(217, 204, 178)], fill_mode=SOLID), static=True)
         for body, shapes in mechanism_geometry(model).items():
             arch = _shape_archetypes(shapes)
             if arch:
