@@ -188,6 +188,24 @@ def test_the_architecture_page_mirrors_layers():
     assert table == [entries for _, entries in LAYERS]
 
 
+MAX_ROOT_MODULES = 8  # the package root holds plumbing only: the tools live in knotenv/cli, the rest in packages
+MAX_LINES = 400  # a product file does one job
+
+
+def test_the_package_root_stays_small():
+    root = sorted(p.name for p in (ROOT / "knotenv").glob("*.py"))
+    assert len(root) <= MAX_ROOT_MODULES, root
+
+
+def test_no_product_file_is_over_400_lines():
+    long = {
+        str(f.relative_to(ROOT)): n
+        for f in module_files(ROOT).values()
+        if (n := len(f.read_text().splitlines())) > MAX_LINES
+    }
+    assert long == {}, f"split these into files of one job each: {long}"
+
+
 # ------------------------------------------------------------------------------- the checker can fail
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     for rel, text in files.items():
