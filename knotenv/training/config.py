@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from knotenv.config import FIDELITIES, make_config
+from knotenv import ladder_env_ids
 from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml, to_dict
 from knotenv.envs.cameras import PixelsConfig, validate_pixels
 from knotenv.knots import catalog
@@ -38,7 +39,10 @@ def _one_of(names, what: str):
     return check
 
 
-_knot_env_id = _one_of(lambda: [s.env_id for s in catalog.specs()], "the knot envs of the catalog")
+_knot_env_id = _one_of(
+    lambda: [i for s in catalog.specs() for i in ladder_env_ids(s).values()],
+    "the knot envs of the catalog and their task ladders' rungs",
+)
 _base_policy = _one_of(scripted_names, "the scripted knots of the catalog")
 _baseline = _one_of(lambda: [*builtin_names(), "none"], "a built-in policy, or none")
 BIG = 10**12

@@ -1,0 +1,473 @@
+"""PPO with a reverse curriculum from demonstration states (Salimans & Chen 2018; RFCL, ICLR 2024).
+
+No behaviour cloning and no script in the policy: the scripted knot only *records* the demonstrations whose
+states the episodes start from. The pipeline, :func:`train_reverse_curriculum`:
+
+1. record a demo bank (:func:`knotenv.learning.demo_bank.record_demo_bank`): ``demos.count`` scripted demos from
+   seeds ``demos.seed``...; in delta action mode the script drives the env through
+   :class:`~knotenv.envs.actions.DeltaFromAbsolute`, so the stored actions and targets are the env's own;
+2. train PPO on ``run.n_envs`` sub-envs, each a :class:`~knotenv.envs.curriculum.ReverseCurriculum` over the
+   bank. The sub-envs share one schedule (:func:`share_schedule`): a start moves back after ``curriculum.window``
+   episodes from it, whichever sub-env played them;
+3. log the curriculum (``curriculum.json`` + ``curriculum.png`` in the run folder: how far back the starts are,
+   the success rate from the current starts) and checkpoint; ``resume=True`` continues from the newest checkpoint
+   with the schedule it had;
+4. evaluate with the harness from the standard reset on held-out seeds (``final_eval``; never a demo state).
+
+Command: ``python -m knotenv.learning.reverse_curriculum --config configs/ppo_reverse_curriculum.yaml``. Outputs in
+the run folder: ``model.zip``, ``vecnormalize.pkl``, ``policy_meta.json`` (what the harness loads), ``env.yaml``
+(the env overrides the policy was trained with: pass it to ``python -m knotenv.cli.evaluate --config``),
+``curriculum.json``/``.png`` and ``eval.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+from knotenv.atomic import atomic_write, write_json_atomic
+from knotenv.config.episode import CurriculumConfig
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml
+from knotenv.envs.curriculum import ReverseCurriculum
+from knotenv.knots import catalog
+from knotenv.machine import machine_info
+
+CKPT_DIR = "checkpoints"
+
+
+@dataclass
+class RunSection:
+    """What is trained, where and how long."""
+
+    knot: str = F("symmetric", doc="catalogued knot (knotenv.knots.catalog) whose env and script are used")
+    randomize: int = F(1, 0, 2, "randomization level of the demos and the training env")
+    fidelity: str = F("fast", choices=("fast", "standard"), doc="physics fidelity of the demos and training")
+    total_timesteps: int = F(300_000, 1, 10**9, "env steps over all sub-envs")
+    n_envs: int = F(2, 1, 16, "sub-envs (one process; they share one curriculum schedule)")
+    seed: int = F(0, 0, 2**31 - 1, "seeds torch, the envs and the curriculum's demo pick")
+    torch_threads: int = F(1, 1, 64, "torch threads (1 is fastest for this small MLP on a shared CPU)")
+    checkpoint_freq: int = F(20_000, 0, 10**9, "env steps between checkpoints (0: only at the end)")
+    log_freq: int = F(2_048, 1, 10**9, "env steps between curriculum log rows")
+
+
+@dataclass
+class DemoSection:
+    """The demonstrations the episodes start from (the script ties them; it is not part of the policy)."""
+
+    count: int = F(20, 1, 10_000, "scripted demos tried (seeds seed, seed+1, ...); those that verify are kept")
+    seed: int = F(50_000, 0, 2**31 - 1, "first demo seed (disjoint from the evaluation seeds)")
+    path: str = F("", doc="demo bank to use instead of recording one ('' = record <run>/demos.npz)")
+
+
+@dataclass
+class PPOSection:
+    """SB3 PPO hyper-parameters (their SB3 meaning)."""
+
+    learning_rate: float = F(3e-4, 1e-7, 1.0, "Adam step size")
+    n_steps: int = F(1024, 2, 10**6, "steps per sub-env per rollout")
+    batch_size: int = F(256, 2, 10**6, "minibatch size")
+    n_epochs: int = F(10, 1, 1000, "passes over each rollout")
+    gamma: float = F(0.99, 0.0, 1.0, "discount per 10 ms step")
+    gae_lambda: float = F(0.95, 0.0, 1.0, "GAE lambda")
+    clip_range: float = F(0.2, 0.0, 1.0, "PPO clip range")
+    ent_coef: float = F(0.0, 0.0, 1.0, "entropy bonus")
+    log_std_init: float = F(-1.0, -10.0, 2.0, "initial log std of the Gaussian policy (normalized action units)")
+    net_arch: tuple = F((256, 256), 1, 4096, "hidden layers of the actor and of the critic")
+
+
+@dataclass
+class FinalEvalSection:
+    """The harness after training: standard reset, held-out seeds."""
+
+    episodes: int = F(50, 0, 100_000, "episodes (0: no final evaluation)")
+    seed: int = F(10_000, 0, 2**31 - 1, "episode i uses seed seed+i (held out from the demo seeds)")
+    fidelity: str = F("fast", choices=("fast", "standard"), doc="fidelity of the final evaluation")
+
+
+@dataclass
+class RCConfig:
+    run: RunSection = field(default_factory=RunSection)
+    demos: DemoSection = field(default_factory=DemoSection)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    ppo: PPOSection = field(default_factory=PPOSection)
+    final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
+    env: dict = field(default_factory=dict)  # dotted KnotEnvConfig overrides, e.g. {"action.mode": "delta"}
+
+
+def resolve(*sources) -> RCConfig:
+    """Defaults, then each source (a YAML path or a nested/dotted dict); every field checked."""
+    from knotenv.config import make_config
+
+    cfg = RCConfig()
+    for src in sources:
+        if src is None:
+            continue
+        data = load_yaml(src) if isinstance(src, (str, Path)) else copy.deepcopy(src)
+        flat = flatten(data)
+        env = {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith("env.")}
+        apply_overrides(cfg, {k: v for k, v in flat.items() if not k.startswith("env.") and k != "env"})
+        cfg.env.update(env)
+    check_tree(cfg)
+    if cfg.run.knot not in catalog.names():
+        raise ConfigError(f"run.knot={cfg.run.knot!r} is not allowed; choose one of {catalog.names()}")
+    make_config(dict(cfg.env), fidelity=cfg.run.fidelity)  # ConfigError naming a bad env field
+    if cfg.env.get("start.mode", "reset") != "reset":
+        raise ConfigError("env.start.mode must stay 'reset': the curriculum chooses the demo starts itself")
+    return cfg
+
+
+def to_plain(cfg: RCConfig) -> dict:
+    out = {s.name: dataclasses.asdict(getattr(cfg, s.name)) for s in dataclasses.fields(cfg) if s.name != "env"}
+    out["run"]["knot"] = cfg.run.knot
+    out["ppo"]["net_arch"] = list(cfg.ppo.net_arch)
+    out["env"] = dict(cfg.env)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ envs
+def record_bank(cfg: RCConfig, path: str | Path) -> dict:
+    """Record ``demos.count`` scripted demos into ``path`` with the training env's config; returns the meta."""
+    from knotenv.envs.actions import DeltaFromAbsolute
+    from knotenv.envs.knot import knot_task
+    from knotenv.learning.demo_bank import record_demo_bank
+    from knotenv.policies.loading import scripted_policy
+
+    knot, d = cfg.run.knot, cfg.demos
+    policy = None
+    if cfg.env.get("action.mode") == "delta":  # the script gives absolute targets: drive them as target steps
+
+        def policy(env):
+            return DeltaFromAbsolute(scripted_policy(knot, env), knot_task(env))
+
+    return record_demo_bank(
+        path,
+        knot=knot,
+        seeds=range(d.seed, d.seed + d.count),
+        randomize=cfg.run.randomize,
+        fidelity=cfg.run.fidelity,
+        config=dict(cfg.env),
+        policy=policy,
+    )
+
+
+def share_schedule(wrappers: list[ReverseCurriculum]) -> None:
+    """Make every wrapper use the first one's starts, results and episode counts (sub-envs in one process)."""
+    first = wrappers[0]
+    for w in wrappers[1:]:
+        if w.lengths != first.lengths:
+            raise ValueError("curricula share a schedule only over the same demonstrations")
+        w.start, w.results, w.episodes = first.start, first.results, first.episodes
+
+
+def make_curriculum_envs(cfg: RCConfig, bank_path: str | Path, seed: int):
+    """A DummyVecEnv of ``run.n_envs`` Monitor(ReverseCurriculum(knot env)) sub-envs sharing one schedule.
+
+    Returns ``(venv, wrappers)``; ``wrappers[0]`` holds the shared schedule."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from knotenv.envs.demo_start import load_bank
+
+    bank = load_bank(bank_path)
+    env_id = catalog.get(cfg.run.knot).env_id
+    wrappers: list[ReverseCurriculum] = []
+
+    def make(i: int):
+        def thunk():
+            env = gym.make(env_id, randomize=cfg.run.randomize, fidelity=cfg.run.fidelity, config=dict(cfg.env))
+            env.unwrapped.set_demo_bank(bank)
+            w = ReverseCurriculum(env, cfg.curriculum, seed=seed + i)
+            wrappers.append(w)
+            return Monitor(w)
+
+        return thunk
+
+    venv = DummyVecEnv([make(i) for i in range(cfg.run.n_envs)])
+    share_schedule(wrappers)
+    venv.seed(seed)
+    return venv, wrappers
+
+
+def schedule_state(w: ReverseCurriculum) -> dict:
+    """The shared schedule as JSON (for a resume): each demo's start, episodes and recent results."""
+    return {"start": list(w.start), "episodes": list(w.episodes), "results": [list(map(bool, r)) for r in w.results]}
+
+
+def restore_schedule(w: ReverseCurriculum, state: dict) -> None:
+    if len(state["start"]) != len(w.start):
+        raise ValueError("the saved curriculum has another number of demonstrations than the bank")
+    w.start[:] = state["start"]
+    w.episodes[:] = state["episodes"]
+    for r, saved in zip(w.results, state["results"], strict=True):
+        r.clear()
+        r.extend(saved)
+
+
+def curriculum_row(w: ReverseCurriculum, timesteps: int, recent: list[bool]) -> dict:
+    """One learning-curve row: how far back the starts are and the success rate from them."""
+    lengths = np.array(w.lengths, dtype=float)
+    start = np.array(w.start, dtype=float)
+    window = [x for r in w.results for x in r]
+    return {
+        "timesteps": int(timesteps),
+        "progress": float(w.progress),
+        "mean_steps_from_end": float(np.mean(lengths - 1 - start)),
+        "mean_start_fraction": float(np.mean(start / np.maximum(lengths - 1, 1))),  # 1 = at the end, 0 = reset
+        "demos_at_reset": int(np.sum(start == 0)),
+        "success_rate_current_starts": float(np.mean(window)) if window else None,
+        "success_rate_recent_episodes": float(np.mean(recent)) if recent else None,
+        "recent_episodes": len(recent),
+        "episodes": int(sum(w.episodes)),
+    }
+
+
+def plot_curriculum(rows: list[dict], png: Path, title: str) -> Path | None:
+    if not rows:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [r["timesteps"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
+    ax.plot(t, [100 * r["progress"] for r in rows], "-", color="C0", label="curriculum progress (% of the way back)")
+    sr = [
+        np.nan if r["success_rate_recent_episodes"] is None else 100 * r["success_rate_recent_episodes"] for r in rows
+    ]
+    ax.plot(t, sr, ".-", color="C1", alpha=0.7, label="success from the current starts (%)")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("%")
+    ax.set_ylim(-5, 105)
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    ax2.plot(t, [r["mean_steps_from_end"] for r in rows], "--", color="C2", label="mean start, steps before the end")
+    ax2.set_ylabel("steps before the demo's end")
+    lines = ax.get_lines() + ax2.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=7)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    atomic_write(png, lambda tmp: fig.savefig(tmp, format="png"))
+    plt.close(fig)
+    return png
+
+
+def _log_callback(w: ReverseCurriculum, run: Path, log_freq: int, n_envs: int, rows: list[dict], title: str):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CurriculumLog(BaseCallback):
+        """Every ``log_freq`` env steps: a curriculum row into ``curriculum.json`` (schedule included)."""
+
+        def __init__(self):
+            super().__init__()
+            self.every = max(log_freq // n_envs, 1)
+            self.recent: list[bool] = []
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self.recent.append(bool(info.get("is_success", False)))
+            if self.n_calls % self.every == 0:
+                self.flush()
+            return True
+
+        def flush(self):
+            rows.append(curriculum_row(w, self.num_timesteps, self.recent))
+            self.recent = []
+            write_curriculum(run, rows, w, title)
+
+    return CurriculumLog()
+
+
+def write_curriculum(run: Path, rows: list[dict], w: ReverseCurriculum, title: str) -> None:
+    data = {"rows": rows, "schedule": schedule_state(w), "lengths": w.lengths}
+    write_json_atomic(run / "curriculum.json", data)
+    plot_curriculum(rows, run / "curriculum.png", title)
+
+
+# ------------------------------------------------------------------------------------------------ training
+def _build_ppo(cfg: RCConfig, venv):
+    import torch
+    from stable_baselines3 import PPO
+
+    p = cfg.ppo
+    args = {f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.name not in ("log_std_init", "net_arch")}
+    arch = [int(n) for n in p.net_arch]  # separate actor and critic MLPs, SB3's tanh
+    kw = {"net_arch": {"pi": arch, "vf": list(arch)}, "activation_fn": torch.nn.Tanh, "log_std_init": p.log_std_init}
+    return PPO("MlpPolicy", venv, policy_kwargs=kw, seed=cfg.run.seed, device="cpu", verbose=0, **args)
+
+
+def _latest(run: Path):
+    ckpts = sorted(run.glob(f"{CKPT_DIR}/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    return ckpts[-1] if ckpts else None
+
+
+def _save(model, zip_path: Path) -> None:
+    vn = model.get_vec_normalize_env()
+    atomic_write(zip_path.with_name(zip_path.stem + "_vecnormalize.pkl"), vn.save)
+    atomic_write(zip_path, model.save, suffix=".zip")
+
+
+def train_reverse_curriculum(config=None, run_dir: str | Path = "runs/ppo_reverse_curriculum", resume=False) -> Path:
+    """Record demos (or use ``demos.path``), train PPO from their states with the reverse curriculum, save and
+    evaluate from the standard reset. ``config``: an :class:`RCConfig`, a YAML path or a dict of overrides.
+    Returns the path of ``model.zip`` (with ``vecnormalize.pkl`` and ``policy_meta.json`` beside it)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run = Path(run_dir)
+    if resume:
+        cfg = resolve(run / "config.yaml")
+    else:
+        cfg = config if isinstance(config, RCConfig) else resolve(config)
+        if (run / "config.yaml").exists():
+            raise ConfigError(f"{run} already holds a run; pick a new folder or resume it")
+        run.mkdir(parents=True, exist_ok=True)
+        atomic_write(run / "config.yaml", lambda tmp: Path(tmp).write_text(yaml.safe_dump(to_plain(cfg))))
+        atomic_write(run / "env.yaml", lambda tmp: Path(tmp).write_text(yaml.safe_dump(dict(cfg.env))))
+    torch.set_num_threads(cfg.run.torch_threads)
+    bank = Path(cfg.demos.path) if cfg.demos.path else run / "demos.npz"
+    if not bank.is_file():
+        t0 = time.perf_counter()
+        meta = record_bank(cfg, bank)
+        kept, wall = len(meta["seeds"]), time.perf_counter() - t0
+        print(f"demo bank {bank}: {kept}/{meta['tried']} demos verified ({wall:.0f} s)")
+    ckpt = _latest(run) if resume else None
+    if resume and ckpt is None:
+        raise ConfigError(f"resume {run}: no checkpoint in {run / CKPT_DIR}")
+    done_steps = int(ckpt.stem.split("_")[1]) if ckpt else 0
+    seed = cfg.run.seed + done_steps
+    set_random_seed(seed)
+    venv, wrappers = make_curriculum_envs(cfg, bank, seed)
+    w = wrappers[0]
+    rows: list[dict] = []
+    if ckpt:
+        venv = VecNormalize.load(str(ckpt.with_name(ckpt.stem + "_vecnormalize.pkl")), venv)
+        model = PPO.load(str(ckpt), env=venv, device="cpu")
+        saved = json.loads((run / "curriculum.json").read_text())
+        rows = [r for r in saved["rows"] if r["timesteps"] <= done_steps]
+        restore_schedule(w, saved["schedule"])
+        print(f"resuming {run} at {model.num_timesteps} steps, curriculum progress {w.progress:.2f}")
+    else:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=cfg.ppo.gamma)
+        model = _build_ppo(cfg, venv)
+    title = f"PPO + reverse curriculum, {cfg.run.knot} L{cfg.run.randomize} {cfg.run.fidelity} ({run.name})"
+    log = _log_callback(w, run, cfg.run.log_freq, cfg.run.n_envs, rows, title)
+    every = max(cfg.run.checkpoint_freq // cfg.run.n_envs, 1) if cfg.run.checkpoint_freq else 0
+
+    class Checkpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if every and self.n_calls % every == 0:
+                log.flush()  # the schedule saved with the checkpoint is the one it trained with
+                _save(self.model, run / CKPT_DIR / f"model_{self.num_timesteps}_steps.zip")
+            return True
+
+    try:
+        model.learn(
+            cfg.run.total_timesteps - model.num_timesteps, callback=[log, Checkpoint()], reset_num_timesteps=not ckpt
+        )
+    except KeyboardInterrupt:
+        print(f"interrupted at {model.num_timesteps} steps")
+    log.flush()
+    _save(model, run / CKPT_DIR / f"model_{model.num_timesteps}_steps.zip")
+    venv.close()
+    model_path = save_policy(cfg, model, run)
+    if cfg.final_eval.episodes > 0:
+        final_evaluation(cfg, model_path, run / "eval.json")
+    return model_path
+
+
+def save_policy(cfg: RCConfig, model, run: Path) -> Path:
+    """model.zip + vecnormalize.pkl + policy_meta.json: what ``knotenv.policies.loading.load_policy`` reads."""
+    zip_path = run / "model.zip"
+    atomic_write(run / "vecnormalize.pkl", model.get_vec_normalize_env().save)
+    atomic_write(zip_path, model.save, suffix=".zip")
+    meta = {
+        "residual": None,
+        "algo": "ppo",
+        "mode": "full",
+        "env_id": catalog.get(cfg.run.knot).env_id,
+        "randomize": cfg.run.randomize,
+        "train_fidelity": cfg.run.fidelity,
+        "normalize_obs": True,
+        "obs_mode": "state",
+        "pixels": None,
+        "num_timesteps": int(model.num_timesteps),
+        "env": dict(cfg.env),
+        "start": "reverse curriculum over demo states",
+    }
+    write_json_atomic(run / "policy_meta.json", meta)
+    return zip_path
+
+
+def final_evaluation(cfg: RCConfig, model_path: Path, json_out: Path) -> dict:
+    """The harness from the standard reset, on seeds ``final_eval.seed``... (never a demonstration state)."""
+    from knotenv.eval.harness import evaluate
+
+    fe = cfg.final_eval
+    return evaluate(
+        [str(model_path)],
+        catalog.get(cfg.run.knot).env_id,
+        episodes=fe.episodes,
+        seed=fe.seed,
+        randomize=cfg.run.randomize,
+        fidelity=fe.fidelity,
+        config=dict(cfg.env) or None,
+        json_out=json_out,
+        progress=False,
+    )
+
+
+def results_record(run: Path, eval_json: Path | None = None) -> dict:
+    """A docs/results record of a run: config, curriculum curve, harness figures, machine and commit."""
+    run = Path(run)
+    eval_json = Path(eval_json or run / "eval.json")
+    ev = json.loads(eval_json.read_text()) if eval_json.is_file() else None
+    cur = json.loads((run / "curriculum.json").read_text())
+    return {
+        "kind": "ppo_reverse_curriculum",
+        "config": yaml.safe_load((run / "config.yaml").read_text()),
+        "curriculum": cur,
+        "eval": ev,
+        "machine": machine_info(),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m knotenv.learning.reverse_curriculum", description=__doc__.split("\n")[0]
+    )
+    ap.add_argument("--config", help="YAML config (sections run, demos, curriculum, ppo, final_eval, env)")
+    ap.add_argument("--run-dir", default="runs/ppo_reverse_curriculum")
+    ap.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its newest checkpoint")
+    ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. run.total_timesteps=2000")
+    a = ap.parse_args(argv)
+    import signal
+
+    from knotenv.configtree import parse_kv
+
+    def stop(signum, frame):  # SIGTERM ends training like Ctrl-C: checkpoint, save, evaluate
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+    cfg = None if a.resume else resolve(a.config, parse_kv(a.overrides))
+    path = train_reverse_curriculum(cfg, a.run_dir, resume=a.resume)
+    print(f"done: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
