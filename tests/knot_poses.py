@@ -55,20 +55,23 @@ def persian(
     z_collar: float = 1.6e-3,
     z_right: float = 1.6e-3,
     z1: float = 0.6e-3,
+    right_behind: bool = True,
 ) -> np.ndarray:
     """(n+1, 3) equal-arc points from end 0 to end 1 of an asymmetric (Persian) knot, warps as in :func:`ghiordes`.
 
     End 0 leaves the central gap at ``z0`` (under the collar), passes behind the left warp, round its outer
     side to the front (the wrap rising to ``z_collar``); the collar crosses the front of the left warp and goes
     back through the central gap to the right warp's centre side (``z_right``), behind it, and end 1 leaves
-    the outer gap at ``z1``. Both tails run straight out to the front (-y).
+    the outer gap at ``z1``. Both tails run straight out to the front (-y). ``right_behind=False``: the right end
+    passes in front of the right warp instead (a collar round the left warp alone, no Persian knot).
     """
     xl, xr = -pitch / 2, pitch / 2
     a = np.linspace(0.0, 1.0, 40)
     th = a * 1.5 * np.pi
     wrap_l = np.stack([xl + r_wrap * np.cos(th), r_wrap * np.sin(th), z0 + (z_collar - z0) * a], 1)
     th = np.pi * (1.0 - a)  # centre side (180°) -> back (90°) -> outer side (0)
-    wrap_r = np.stack([xr + r_wrap * np.cos(th), r_wrap * np.sin(th), z_right + (z1 - z_right) * a], 1)
+    side = 1.0 if right_behind else -1.0
+    wrap_r = np.stack([xr + r_wrap * np.cos(th), side * r_wrap * np.sin(th), z_right + (z1 - z_right) * a], 1)
     return _with_tails(np.vstack([wrap_l, wrap_r]), length, n)
 
 

@@ -150,8 +150,9 @@ def test_phase_time_comes_from_the_simulated_motion():
 
 
 def test_too_weak_a_sley_is_a_fault():
-    lc = make_loom_config({"sley.force": 1.0, "sim.phase_timeout": 0.3})
-    m = _mech(lc)
+    lc = make_loom_config({"sim.phase_timeout": 0.3})
+    # the knot env's beat-up force per metre of weft (weft.beat_force_per_width), so weak the press stalls
+    m = LoomMechanisms(lc, knots=3, pitch=PITCH, tension=TENSION, palette_size=6, beat_force_per_width=10.0)
     m.weft_pass("p")
     with pytest.raises(MechanismFault, match="sley"):
         m.beat_up()

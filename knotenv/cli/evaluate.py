@@ -46,6 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_ray_argument(p, "run the episodes on Ray workers")
     p.add_argument("--workers", type=int, metavar="N", help="with --ray: N workers (default one per cluster CPU)")
+    p.add_argument(
+        "--hold-test",
+        choices=("catalog", "bare", "woven", "both"),
+        help="the hold test (task.hold_test): the knot's catalog entry's (default), bare, woven, or both (each "
+        "knot runs both; its catalog test decides success; the table gives each test's held count)",
+    )
     p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. task.time_limit=2.0")
     return p
 
@@ -65,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         set_default_bind(args.rerun_bind)
-        config = merged_config(args.config, args.overrides)
+        overrides = list(args.overrides) + ([f"task.hold_test={args.hold_test}"] if args.hold_test else [])
+        config = merged_config(args.config, overrides)
         evaluate(
             args.policies or ["scripted-symmetric"],
             args.env,

@@ -32,8 +32,8 @@ class WeftConfig:
         12,
         4,
         64,
-        "capsule links of the weft (1.5 window widths long): 12 give one link per pitch, joints in the warp gaps "
-        "where the weft turns from behind one warp to in front of the next",
+        "capsule links of the weft (1.5 window widths long): 12 give one link per pitch, laid with a joint at each "
+        "warp, where a woven weft bends round it, and each link across a gap, under a dent",
     )
     linear_density: float = F(2e-4, 1e-5, 1e-2, "weft mass per length before mass_scale, kg/m (cotton, ~200 tex)")
     mass_scale: float = F(
@@ -43,6 +43,14 @@ class WeftConfig:
         "crutch: weft mass multiplier (gravity-compensated), so a wave along the tensioned weft crosses a link in "
         "more than a step: sqrt(tension / (linear_density x mass_scale)) x timestep < link (1 N, 1 ms, 2.5 mm: "
         "needs >= 800)",
+    )
+    contact_margin: float = F(
+        1e-4,
+        0.0,
+        1e-3,
+        "crutch: the weft's contacts act from this far before touching, m (a contact shell round the weft). A pile "
+        "tail that springs against the weft moves 0.2 mm in one 1 ms step and would be inside it before its contact "
+        "exists; measured (fast, L1, 6 seeds): 0 gives weft-yarn overlaps up to 0.27 mm, 0.1 mm at most 0.08 mm",
     )
     friction: float = F(
         0.45,

@@ -40,7 +40,7 @@ from knotenv.envs.knot_checks import DROP_DISTANCE, KNOT_RADIUS, LOOSE_TIME, SET
 from knotenv.envs.rewards import potential, reward_terms
 from knotenv.knots import catalog, stages
 from knotenv.knots.catalog import KnotSpec
-from knotenv.knots.hold_tests import tests_to_run
+from knotenv.knots.hold_tests import hold_test_plan
 from knotenv.sim import neighbour_knot
 from knotenv.sim.actuators import Actuator, from_action, to_action
 from knotenv.sim.fast import clip
@@ -95,8 +95,8 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
             self.base_cfg.task.goal_stage = goal_stage
         self.stage_names = stages.stage_names(self.knot)
         self.goal_index = stages.stage_index(self.knot, self.base_cfg.task.goal_stage)  # ValueError naming the stages
-        # the hold tests the released knot runs, and the one that decides (knotenv.knots.hold_tests.tests_to_run)
-        self.hold_tests, self.hold_test = tests_to_run(self.base_cfg.task.hold_test, self.knot.hold_test)
+        # the hold tests the released knot runs, and the one that decides (knotenv.knots.hold_tests.hold_test_plan)
+        self.hold_tests, self.hold_test = hold_test_plan(self.base_cfg.task.hold_test, self.knot.hold_test)
         if self.base_cfg.task.hold_test == "catalog":
             self.base_cfg.task.hold_test = self.hold_test  # resolved: the scene builds the weft for a woven test
         self.randomize = randomize

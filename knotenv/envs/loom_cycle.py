@@ -102,8 +102,13 @@ class LoomCycleEnv(LoomRecord, gym.Env):
         )
         inner = self.knot_env.unwrapped
         kcfg = getattr(inner, "base_cfg", inner.cfg)
-        self.mech = LoomMechanisms(
-            self.lc, self.pattern.knots, kcfg.warp.pitch, kcfg.warp.tension, self.lc.pattern.palette_size
+        self.mech = LoomMechanisms(  # the sley beats with the knot env's beat-up force (weft.beat_force_per_width)
+            self.lc,
+            self.pattern.knots,
+            kcfg.warp.pitch,
+            kcfg.warp.tension,
+            self.lc.pattern.palette_size,
+            kcfg.weft.beat_force_per_width,
         )
         self.randomize = randomize
         self._warp_base = (kcfg.warp.pitch, kcfg.warp.tension)

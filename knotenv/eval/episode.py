@@ -47,6 +47,8 @@ class Episode:
             "success": self.success,
             "knot_class": str(info.get("knot_class", "none")),
             "holds": info.get("knot_holds"),
+            "hold_test": info.get("hold_test"),  # the hold test that decided (bare or woven)
+            "hold_tests": {k: v["holds"] for k, v in (info.get("hold_tests") or {}).items()},  # each that ran
             "knot_time": info.get("knot_time"),
             "knot_gap": _finite_or_none(info.get("knot_gap")),
             "sim_time": float(info.get("sim_time", float("nan"))),

@@ -37,6 +37,21 @@ def _mean(xs: Sequence[float]) -> float | None:
     return float(np.mean(xs)) if len(xs) else None
 
 
+def _hold_tests(episodes: Sequence[dict]) -> dict[str, dict]:
+    """Per hold test (bare, woven) that ran: how many knots it judged, how many held, the rate and its interval."""
+    out = {}
+    for name in sorted({t for e in episodes for t in (e.get("hold_tests") or {})}):
+        ran = [e["hold_tests"][name] for e in episodes if name in (e.get("hold_tests") or {})]
+        held = sum(h is True for h in ran)
+        out[name] = {
+            "ran": len(ran),
+            "held": held,
+            "rate": held / len(ran),
+            "ci95": list(wilson_interval(held, len(ran))),
+        }
+    return out
+
+
 def summarize(episodes: Sequence[dict]) -> dict:
     """Per-policy figures from :func:`knotenv.cli.evaluate.run_episode` records (docs/reference/results-schema.md)."""
     n = len(episodes)
@@ -57,6 +72,7 @@ def summarize(episodes: Sequence[dict]) -> dict:
         "successes": successes,
         "class_counts": dict(sorted(classes.items())),
         "holds_rate": sum(e.get("holds") is True for e in episodes) / n,
+        "hold_tests": _hold_tests(episodes),
         "knot_time_mean": _mean(knot_times),
         "knot_time_p90": float(np.percentile(knot_times, 90)) if knot_times else None,
         "knot_time_measured": len(knot_times),

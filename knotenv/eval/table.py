@@ -51,6 +51,13 @@ def print_table(report: dict, console=None) -> None:
         table.add_column(name, justify="right")
     for label, key, kind in ROWS:
         table.add_row(label, *[_fmt(pols[p].get(key), kind) for p in pols])
+    tests = sorted({t for p in pols.values() for t in p.get("hold_tests", {})})
+    for t in tests:  # each hold test that ran (--hold-test both runs bare and woven): held of the knots it judged
+        cells = []
+        for p in pols:
+            r = pols[p].get("hold_tests", {}).get(t)
+            cells.append("—" if r is None else f"{r['held']}/{r['ran']} [{r['ci95'][0]:.0%}, {r['ci95'][1]:.0%}]")
+        table.add_row(f"held {t} hold test", *cells)
     classes = sorted({c for p in pols.values() for c in p["class_counts"]})
     if classes:
         table.add_section()

@@ -60,6 +60,8 @@ class WeftPlacement:
     front: tuple[int, ...]
     duration: float
     reason: str | None = None
+    depths: dict = dataclasses.field(default_factory=dict)  # the deepest overlap in each phase, m
+    locked: tuple = ()  # the warps that hold the weft once the shed has changed (WeftRig.lock)
 
 
 def open_side(word: tuple) -> int:
@@ -95,9 +97,10 @@ def place_weft(
     layer = shed_layers(sim, front_target)
     s_open = shed_opening(sim)
     yarn = sim.yarn_geoms
-    worst = 0.0
     width = window_width(c)
-    travel = 0.5 * (width + weft_length(c))  # the far end from the window's left edge to the weft's centred place
+    # the far end from the window's left edge to where the weft's joints lie on the warps (x = ±pitch/2, ...) and
+    # its links cross the gaps under the dents
+    travel = 0.5 * (width + weft_length(c)) - 0.5 * c.warp.pitch
     z0 = park_z(c)
     dent_top = z0 + c.weft.radius + DENT_RADIUS + PARK_CLEAR
     # the lowest a dent goes: pressing a weft that lies on the fell (OVERTRAVEL into it), so no dent ever passes
@@ -105,15 +108,16 @@ def place_weft(
     dent_low = c.fell.z_top + 2 * c.weft.radius + DENT_RADIUS - OVERTRAVEL
     dent_near = c.fell.z_top + c.task.seated_height + 2 * c.weft.radius + DENT_RADIUS  # over a seated knot's weft
 
-    def run(duration: float, update: Callable[[float], None], measure: bool) -> bool:
-        nonlocal worst
+    depths: dict[str, float] = {}
+
+    def run(duration: float, update: Callable[[float], None], phase: str | None) -> bool:
         n = max(1, int(round(duration / sim.dt)))
         for i in range(n):
             update((i + 1) / n)
             if not sim.step():
                 return False
-            if measure:
-                worst = max(worst, rig.penetration(m, d, yarn))
+            if phase is not None:
+                depths[phase] = max(depths.get(phase, 0.0), rig.penetration(m, d, yarn))
             if on_step is not None:
                 on_step(sim)
         return True
@@ -140,18 +144,19 @@ def place_weft(
     def close(f):
         rig.shed(m, layer, s_open * (1.0 - f))
 
-    ok = run(wc.shed_time, shed, False)
-    ok = ok and run(1.5 * travel / wc.carrier_speed, carry, True)  # (the smooth profile's peak: 1.5 x the mean)
-    ok = ok and run(SETTLE_TIME, lambda f: None, True)
+    ok = run(wc.shed_time, shed, None)
+    ok = ok and run(1.5 * travel / wc.carrier_speed, carry, "insert")  # (the smooth profile's peak: 1.5 x the mean)
+    ok = ok and run(SETTLE_TIME, lambda f: None, "insert")
     if ok:
         d.eq_active[rig.carry] = 0
         rig.tension(d, both=True)
-    ok = ok and run(wc.shed_time, close, True)
-    ok = ok and run(wc.beat_time, approach, True)
-    ok = ok and run((dent_near - dent_low) / wc.beat_speed, beat, True)
-    ok = ok and run(wc.lock_time, lambda f: None, True)
-    beat_depth = worst
-    ok = ok and run(LIFT_TIME, lambda f: rig.dents_to(d, dent_low + f * (dent_top - dent_low)), True)
+    ok = ok and run(wc.shed_time, close, "close")
+    ok = ok and run(wc.beat_time, approach, "beat")
+    ok = ok and run((dent_near - dent_low) / wc.beat_speed, beat, "beat")
+    held = rig.lock(m, d, sim.warp_points()[:, 0, 0]) if ok else []
+    ok = ok and run(wc.lock_time, lambda f: None, "beat")
+    beat_depth = max(depths.values(), default=0.0)
+    ok = ok and run(LIFT_TIME, lambda f: rig.dents_to(d, dent_low + f * (dent_top - dent_low)), "lift")
     if not ok:
         return None
     pts = rig.points(d)
@@ -165,7 +170,7 @@ def place_weft(
     if beat_depth > limit:
         reason = f"weft penetrated the yarn by {beat_depth * 1e3:.3f} mm (contact margin {limit * 1e3:.2f} mm)"
     front = tuple(int(k) for k in np.flatnonzero(layer < 0))
-    return WeftPlacement(beat_depth, worst, height, front, sim.time - t0, reason)
+    return WeftPlacement(beat_depth, max(depths.values()), height, front, sim.time - t0, reason, depths, tuple(held))
 
 
 def run_hold_test(
@@ -210,7 +215,7 @@ def run_hold_test(
     return dataclasses.replace(res, duration=sim.time - t0), placement
 
 
-def tests_to_run(choice: str, catalog_test: str) -> tuple[tuple[str, ...], str]:
+def hold_test_plan(choice: str, catalog_test: str) -> tuple[tuple[str, ...], str]:
     """The hold tests ``task.hold_test`` = ``choice`` runs, in order, and the one that decides success.
 
     ``"catalog"`` runs the knot's own (``catalog_test``); ``"bare"`` or ``"woven"`` that one, which then decides;

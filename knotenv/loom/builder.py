@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 
+from knotenv.config.weft import WeftConfig
 from knotenv.loom.config import LoomConfig
 from knotenv.sim.common import RGBA
 
@@ -44,13 +45,19 @@ def patch_x(n_warps: int, pitch: float) -> np.ndarray:
     return (np.arange(n_warps) - (n_warps - 1) / 2) * pitch
 
 
+BEAT_FORCE_PER_WIDTH = WeftConfig().beat_force_per_width  # N/m: the knot env's default (knotenv.config.weft)
+
+
 class Geometry:
     """Where everything is across the patch: warp x, knot pair centres, park positions."""
 
-    def __init__(self, lc: LoomConfig, knots: int, pitch: float):
+    def __init__(self, lc: LoomConfig, knots: int, pitch: float, beat_force_per_width: float = BEAT_FORCE_PER_WIDTH):
         self.knots = knots
         self.pitch = pitch
         self.n_warps = 2 * knots + 2 * lc.loom.selvedge_warps
+        # the sley press's force limit, N: the knot env's beat-up force per metre of weft (weft.beat_force_per_width,
+        # the one field both envs read) over the patch's width
+        self.beat_force = beat_force_per_width * self.n_warps * pitch
         self.warp_x = patch_x(self.n_warps, pitch)
         self.half_width = (self.n_warps - 1) / 2 * pitch  # outermost warp centre
         self.selvedge = lc.loom.selvedge_warps
@@ -249,8 +256,8 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         contype=0,
         conaffinity=0,
     )
-    _motor(spec, "sley/press", s.force)
-    _motor(spec, "sley/swing", s.force * COMB_H)
+    _motor(spec, "sley/press", g.beat_force)
+    _motor(spec, "sley/swing", g.beat_force * COMB_H)
 
 
 def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
@@ -336,8 +343,15 @@ def add_pile_cutter(spec, lc: LoomConfig, g: Geometry, knots: int):
     _motor(spec, "cutter/blade", c.force)
 
 
-def build_loom(lc: LoomConfig, knots: int, pitch: float, tension: float, palette_size: int) -> mujoco.MjSpec:
-    g = Geometry(lc, knots, pitch)
+def build_loom(
+    lc: LoomConfig,
+    knots: int,
+    pitch: float,
+    tension: float,
+    palette_size: int,
+    beat_force_per_width: float = BEAT_FORCE_PER_WIDTH,
+) -> mujoco.MjSpec:
+    g = Geometry(lc, knots, pitch, beat_force_per_width)
     spec = mujoco.MjSpec()
     spec.modelname = "loom_mechanisms"
     spec.compiler.degree = False  # every angle here is in radians

@@ -79,7 +79,6 @@ class SleyConfig:
     """
 
     mass: float = F(0.3, 0.01, 20.0, "sley (comb + slide) mass, kg")
-    force: float = F(40.0, 0.1, 2000.0, "prismatic actuator force limit (beating force), N")
     speed: float = F(0.4, 0.01, 5.0, "press speed limit, m/s")
     accel: float = F(8.0, 0.1, 200.0, "press acceleration limit, m/s²")
     overtravel: float = F(1e-3, 0.0, 0.01, "the press target lies this far below the weft at the fell, m")

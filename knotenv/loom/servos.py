@@ -13,7 +13,15 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from knotenv.loom.builder import COMB_H, Geometry, build_loom, carrier_drag, vertical_load_per_warp, weft_drag
+from knotenv.loom.builder import (
+    BEAT_FORCE_PER_WIDTH,
+    COMB_H,
+    Geometry,
+    build_loom,
+    carrier_drag,
+    vertical_load_per_warp,
+    weft_drag,
+)
 from knotenv.loom.config import LoomConfig
 from knotenv.loom.drives import MechanismFault, PhaseRecord, Servo, Trapezoid, geneva_angle
 
@@ -21,13 +29,21 @@ from knotenv.loom.drives import MechanismFault, PhaseRecord, Servo, Trapezoid, g
 class LoomServos:
     """The compiled mechanism model, its servos and the loop that drives them (no phase state: see the subclass)."""
 
-    def __init__(self, lc: LoomConfig, knots: int, pitch: float, tension: float, palette_size: int):
+    def __init__(
+        self,
+        lc: LoomConfig,
+        knots: int,
+        pitch: float,
+        tension: float,
+        palette_size: int,
+        beat_force_per_width: float = BEAT_FORCE_PER_WIDTH,
+    ):
         self.lc = lc
-        self.geo = Geometry(lc, knots, pitch)
+        self.geo = Geometry(lc, knots, pitch, beat_force_per_width)
         self.tension = tension
         self.palette_size = palette_size
         self.load_per_warp = vertical_load_per_warp(tension, lc.loom.working_angle)
-        self.spec = build_loom(lc, knots, pitch, tension, palette_size)
+        self.spec = build_loom(lc, knots, pitch, tension, palette_size, beat_force_per_width)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._make_servos()
@@ -66,8 +82,8 @@ class LoomServos:
         spec = {  # name: (limit, vmax, amax, tolerance) in joint units
             "heddle/pinion": (h.torque, h.speed / r, h.accel / r, h.tolerance / r),
             "weft/carrier": (wc.force, wc.speed, wc.accel, wc.tolerance),
-            "sley/press": (s.force, s.speed, s.accel, s.tolerance),
-            "sley/swing": (s.force * COMB_H, s.swing_speed, s.swing_accel, 0.01),
+            "sley/press": (self.geo.beat_force, s.speed, s.accel, s.tolerance),
+            "sley/swing": (self.geo.beat_force * COMB_H, s.swing_speed, s.swing_accel, 0.01),
             "arm/x": (a.force, a.speed, a.accel, a.tolerance),
             "arm/z": (a.force, a.speed, a.accel, a.tolerance),
             "pile/box": (p.box_force, p.box_speed, p.box_accel, p.tolerance),

@@ -109,6 +109,7 @@ def build_scene(cfg: KnotEnvConfig, pose: ScenePose | None = None, with_weft: bo
     apply_contact_params(s, cfg)
     if with_weft:
         weft.park(s)
+        weft.add_locks(s, cfg)
     return s
 
 

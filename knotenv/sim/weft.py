@@ -93,6 +93,7 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
             mass=mass,
             rgba=RGBA["weft"],
             condim=3,
+            margin=wc.contact_margin,
         )
         collision(g, WEFT, WEFT_AFFINITY)  # (contact parameters are set on colliding geoms; then :func:`park`)
     parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
@@ -127,6 +128,32 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
     return spec
 
 
+def lock_link(cfg: KnotEnvConfig, k: int) -> int:
+    """The link of warp ``k`` that the beaten weft lies against: the one holding the height of a seated knot's top."""
+    from knotenv.sim import warps  # (a sibling builder)
+
+    n = warps.warp_segments(cfg.warp, k)
+    z = cfg.fell.z_top + 0.5 * cfg.task.seated_height
+    return min(n - 1, max(0, int((z - cfg.warp.z_bottom) / ((cfg.warp.z_top - cfg.warp.z_bottom) / n))))
+
+
+def add_locks(spec: mujoco.MjSpec, cfg: KnotEnvConfig):
+    """One connect equality per weft joint and window warp (``weft/lock{i}_{k}``), off until the weft is locked.
+
+    The shed's change locks a beaten weft between the warps it crosses: each warp crosses over it and no longer
+    lets it slide along. :meth:`WeftRig.lock` switches on, for each warp, the one joining it to the weft's joint
+    that lies on it, holding the two where they are.
+    """
+    n_warps = 2 * cfg.warp.n_neighbours + 2
+    for i in range(1, cfg.weft.segments):
+        for k in range(n_warps):
+            eq = spec.add_equality(name=f"{PREFIX}lock{i}_{k}", type=mujoco.mjtEq.mjEQ_CONNECT)
+            eq.objtype = mujoco.mjtObj.mjOBJ_BODY
+            eq.name1, eq.name2 = f"{PREFIX}w{i}", f"loom/w{k}_s{lock_link(cfg, k)}"
+            eq.active = False
+            eq.solref = [cfg.weaver.grip_solref, 1.0]
+
+
 def park(spec: mujoco.MjSpec):
     """The weft's contacts off in the built scene (once its contact parameters are set): it waits out of the way."""
     for g in spec.geoms:
@@ -154,7 +181,17 @@ class WeftRig:
         self.pins = [nid(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(n_warps)]
         self.tensioners = [nid(m, mujoco.mjtObj.mjOBJ_BODY, f"loom/w{k}_tensioner") for k in range(n_warps)]
         self.static = static
+        self.dofs = np.array(
+            [d for b in self.bodies.tolist() for d in range(m.body_dofadr[b], m.body_dofadr[b] + m.body_dofnum[b])]
+        )
         self._pin_y0 = m.eq_data[self.pins, 4].copy()
+        self.locks = np.array(
+            [
+                [nid(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{PREFIX}lock{i}_{k}") for k in range(n_warps)]
+                for i in range(1, n)
+            ]
+        )  # (joints, warps)
+        self.lock_bodies = [nid(m, mujoco.mjtObj.mjOBJ_BODY, f"loom/w{k}_s{lock_link(cfg, k)}") for k in range(n_warps)]
         self._base_y0 = m.body_pos[self.tensioners, 1].copy()
 
     def contacts(self, model: mujoco.MjModel, on: bool):
@@ -177,6 +214,33 @@ class WeftRig:
         dy = np.asarray(layer, float) * opening
         model.eq_data[self.pins, 4] = self._pin_y0 + dy
         model.body_pos[self.tensioners, 1] = self._base_y0 - dy * down / up
+
+    def lock(self, model: mujoco.MjModel, data: mujoco.MjData, warp_x: np.ndarray) -> list[int]:
+        """The changed shed's grip: each warp holds the weft joint that lies on it (within half a pitch in x) where
+        it is now. Returns the warps that hold a joint."""
+        joints = data.xpos[self.bodies[1:]]  # each link's body origin is its joint with the link before
+        held = []
+        for k, x in enumerate(np.asarray(warp_x).tolist()):
+            i = int(np.argmin(np.abs(joints[:, 0] - x)))
+            if abs(joints[i, 0] - x) > 0.5 * self.cfg.warp.pitch:
+                continue
+            eq, b = int(self.locks[i, k]), self.lock_bodies[k]
+            p = joints[i]
+            model.eq_data[eq, 0:3] = 0.0
+            model.eq_data[eq, 3:6] = data.xmat[b].reshape(3, 3).T @ (p - data.xpos[b])
+            data.eq_active[eq] = 1
+            held.append(k)
+        return held
+
+    def unlock(self, data: mujoco.MjData):
+        data.eq_active[self.locks.ravel()] = 0
+
+    def remove(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """Take the weft out of the scene where it lies: contacts and tension off, the weft at rest (tests)."""
+        self.contacts(model, False)
+        self.release(data)
+        self.unlock(data)
+        data.qvel[self.dofs] = 0.0
 
     def restore(self, model: mujoco.MjModel):
         """The warps back in the plane of the sheet (the pins and tensioners as built), the weft's contacts off."""
