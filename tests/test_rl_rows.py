@@ -18,6 +18,7 @@ from knotenv.envs.curriculum import ReverseCurriculum
 from knotenv.envs.demo_start import load_bank
 from knotenv.learning import ladder
 from knotenv.learning import reverse_curriculum as rc
+from knotenv.learning.curriculum_log import curriculum_row
 
 ROOT = Path(__file__).resolve().parents[1]
 RC_CONFIG = ROOT / "configs" / "ppo_reverse_curriculum.yaml"
@@ -96,7 +97,7 @@ def test_the_shared_schedule_moves_a_start_back_on_success_from_either_sub_env(r
     assert w0.start == first  # a window of 2 per start: not full yet
     assert _play_demo_actions(w1, bank) and _play_demo_actions(w0, bank)
     assert w0.start == [s - 3 for s in first] == w1.start
-    assert rc.curriculum_row(w0, 0, [True])["mean_steps_from_end"] == cfg.curriculum.start_back + 3
+    assert curriculum_row(w0, 0, [True])["mean_steps_from_end"] == cfg.curriculum.start_back + 3
     # without the shared schedule each sub-env's window fills half as fast: no move after the same 4 episodes
     alone = [ReverseCurriculum(e.env.env, cfg.curriculum, seed=0) for e in venv.envs]
     for _ in range(2):

@@ -23,114 +23,26 @@ the run folder: ``model.zip``, ``vecnormalize.pkl``, ``policy_meta.json`` (what 
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import json
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 import yaml
 
 from knotenv.atomic import atomic_write, write_json_atomic
-from knotenv.config.episode import CurriculumConfig
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml
+from knotenv.configtree import ConfigError
 from knotenv.envs.curriculum import ReverseCurriculum
 from knotenv.knots import catalog
+from knotenv.learning.curriculum_log import (
+    log_callback,
+    restore_schedule,
+)
+from knotenv.learning.rc_config import RCConfig, resolve, to_plain
 from knotenv.machine import machine_info
 
 CKPT_DIR = "checkpoints"
-
-
-@dataclass
-class RunSection:
-    """What is trained, where and how long."""
-
-    knot: str = F("symmetric", doc="catalogued knot (knotenv.knots.catalog) whose env and script are used")
-    randomize: int = F(1, 0, 2, "randomization level of the demos and the training env")
-    fidelity: str = F("fast", choices=("fast", "standard"), doc="physics fidelity of the demos and training")
-    total_timesteps: int = F(300_000, 1, 10**9, "env steps over all sub-envs")
-    n_envs: int = F(2, 1, 16, "sub-envs (one process; they share one curriculum schedule)")
-    seed: int = F(0, 0, 2**31 - 1, "seeds torch, the envs and the curriculum's demo pick")
-    torch_threads: int = F(1, 1, 64, "torch threads (1 is fastest for this small MLP on a shared CPU)")
-    checkpoint_freq: int = F(20_000, 0, 10**9, "env steps between checkpoints (0: only at the end)")
-    log_freq: int = F(2_048, 1, 10**9, "env steps between curriculum log rows")
-
-
-@dataclass
-class DemoSection:
-    """The demonstrations the episodes start from (the script ties them; it is not part of the policy)."""
-
-    count: int = F(20, 1, 10_000, "scripted demos tried (seeds seed, seed+1, ...); those that verify are kept")
-    seed: int = F(50_000, 0, 2**31 - 1, "first demo seed (disjoint from the evaluation seeds)")
-    path: str = F("", doc="demo bank to use instead of recording one ('' = record <run>/demos.npz)")
-
-
-@dataclass
-class PPOSection:
-    """SB3 PPO hyper-parameters (their SB3 meaning)."""
-
-    learning_rate: float = F(3e-4, 1e-7, 1.0, "Adam step size")
-    n_steps: int = F(1024, 2, 10**6, "steps per sub-env per rollout")
-    batch_size: int = F(256, 2, 10**6, "minibatch size")
-    n_epochs: int = F(10, 1, 1000, "passes over each rollout")
-    gamma: float = F(0.99, 0.0, 1.0, "discount per 10 ms step")
-    gae_lambda: float = F(0.95, 0.0, 1.0, "GAE lambda")
-    clip_range: float = F(0.2, 0.0, 1.0, "PPO clip range")
-    ent_coef: float = F(0.0, 0.0, 1.0, "entropy bonus")
-    log_std_init: float = F(-1.0, -10.0, 2.0, "initial log std of the Gaussian policy (normalized action units)")
-    net_arch: tuple = F((256, 256), 1, 4096, "hidden layers of the actor and of the critic")
-
-
-@dataclass
-class FinalEvalSection:
-    """The harness after training: standard reset, held-out seeds."""
-
-    episodes: int = F(50, 0, 100_000, "episodes (0: no final evaluation)")
-    seed: int = F(10_000, 0, 2**31 - 1, "episode i uses seed seed+i (held out from the demo seeds)")
-    fidelity: str = F("fast", choices=("fast", "standard"), doc="fidelity of the final evaluation")
-
-
-@dataclass
-class RCConfig:
-    run: RunSection = field(default_factory=RunSection)
-    demos: DemoSection = field(default_factory=DemoSection)
-    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    ppo: PPOSection = field(default_factory=PPOSection)
-    final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
-    env: dict = field(default_factory=dict)  # dotted KnotEnvConfig overrides, e.g. {"action.mode": "delta"}
-
-
-def resolve(*sources) -> RCConfig:
-    """Defaults, then each source (a YAML path or a nested/dotted dict); every field checked."""
-    from knotenv.config import make_config
-
-    cfg = RCConfig()
-    for src in sources:
-        if src is None:
-            continue
-        data = load_yaml(src) if isinstance(src, (str, Path)) else copy.deepcopy(src)
-        flat = flatten(data)
-        env = {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith("env.")}
-        apply_overrides(cfg, {k: v for k, v in flat.items() if not k.startswith("env.") and k != "env"})
-        cfg.env.update(env)
-    check_tree(cfg)
-    if cfg.run.knot not in catalog.names():
-        raise ConfigError(f"run.knot={cfg.run.knot!r} is not allowed; choose one of {catalog.names()}")
-    make_config(dict(cfg.env), fidelity=cfg.run.fidelity)  # ConfigError naming a bad env field
-    if cfg.env.get("start.mode", "reset") != "reset":
-        raise ConfigError("env.start.mode must stay 'reset': the curriculum chooses the demo starts itself")
-    return cfg
-
-
-def to_plain(cfg: RCConfig) -> dict:
-    out = {s.name: dataclasses.asdict(getattr(cfg, s.name)) for s in dataclasses.fields(cfg) if s.name != "env"}
-    out["run"]["knot"] = cfg.run.knot
-    out["ppo"]["net_arch"] = list(cfg.ppo.net_arch)
-    out["env"] = dict(cfg.env)
-    return out
 
 
 # ------------------------------------------------------------------------------------------------ envs
@@ -195,103 +107,6 @@ def make_curriculum_envs(cfg: RCConfig, bank_path: str | Path, seed: int):
     share_schedule(wrappers)
     venv.seed(seed)
     return venv, wrappers
-
-
-def schedule_state(w: ReverseCurriculum) -> dict:
-    """The shared schedule as JSON (for a resume): each demo's start, episodes and recent results."""
-    return {"start": list(w.start), "episodes": list(w.episodes), "results": [list(map(bool, r)) for r in w.results]}
-
-
-def restore_schedule(w: ReverseCurriculum, state: dict) -> None:
-    if len(state["start"]) != len(w.start):
-        raise ValueError("the saved curriculum has another number of demonstrations than the bank")
-    w.start[:] = state["start"]
-    w.episodes[:] = state["episodes"]
-    for r, saved in zip(w.results, state["results"], strict=True):
-        r.clear()
-        r.extend(saved)
-
-
-def curriculum_row(w: ReverseCurriculum, timesteps: int, recent: list[bool]) -> dict:
-    """One learning-curve row: how far back the starts are and the success rate from them."""
-    lengths = np.array(w.lengths, dtype=float)
-    start = np.array(w.start, dtype=float)
-    window = [x for r in w.results for x in r]
-    return {
-        "timesteps": int(timesteps),
-        "progress": float(w.progress),
-        "mean_steps_from_end": float(np.mean(lengths - 1 - start)),
-        "mean_start_fraction": float(np.mean(start / np.maximum(lengths - 1, 1))),  # 1 = at the end, 0 = reset
-        "demos_at_reset": int(np.sum(start == 0)),
-        "success_rate_current_starts": float(np.mean(window)) if window else None,
-        "success_rate_recent_episodes": float(np.mean(recent)) if recent else None,
-        "recent_episodes": len(recent),
-        "episodes": int(sum(w.episodes)),
-    }
-
-
-def plot_curriculum(rows: list[dict], png: Path, title: str) -> Path | None:
-    if not rows:
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = [r["timesteps"] for r in rows]
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
-    ax.plot(t, [100 * r["progress"] for r in rows], "-", color="C0", label="curriculum progress (% of the way back)")
-    sr = [
-        np.nan if r["success_rate_recent_episodes"] is None else 100 * r["success_rate_recent_episodes"] for r in rows
-    ]
-    ax.plot(t, sr, ".-", color="C1", alpha=0.7, label="success from the current starts (%)")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("%")
-    ax.set_ylim(-5, 105)
-    ax.grid(alpha=0.3)
-    ax2 = ax.twinx()
-    ax2.plot(t, [r["mean_steps_from_end"] for r in rows], "--", color="C2", label="mean start, steps before the end")
-    ax2.set_ylabel("steps before the demo's end")
-    lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=7)
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    atomic_write(png, lambda tmp: fig.savefig(tmp, format="png"))
-    plt.close(fig)
-    return png
-
-
-def _log_callback(w: ReverseCurriculum, run: Path, log_freq: int, n_envs: int, rows: list[dict], title: str):
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class CurriculumLog(BaseCallback):
-        """Every ``log_freq`` env steps: a curriculum row into ``curriculum.json`` (schedule included)."""
-
-        def __init__(self):
-            super().__init__()
-            self.every = max(log_freq // n_envs, 1)
-            self.recent: list[bool] = []
-
-        def _on_step(self) -> bool:
-            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
-                if done:
-                    self.recent.append(bool(info.get("is_success", False)))
-            if self.n_calls % self.every == 0:
-                self.flush()
-            return True
-
-        def flush(self):
-            rows.append(curriculum_row(w, self.num_timesteps, self.recent))
-            self.recent = []
-            write_curriculum(run, rows, w, title)
-
-    return CurriculumLog()
-
-
-def write_curriculum(run: Path, rows: list[dict], w: ReverseCurriculum, title: str) -> None:
-    data = {"rows": rows, "schedule": schedule_state(w), "lengths": w.lengths}
-    write_json_atomic(run / "curriculum.json", data)
-    plot_curriculum(rows, run / "curriculum.png", title)
 
 
 # ------------------------------------------------------------------------------------------------ training
@@ -364,7 +179,7 @@ def train_reverse_curriculum(config=None, run_dir: str | Path = "runs/ppo_revers
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=cfg.ppo.gamma)
         model = _build_ppo(cfg, venv)
     title = f"PPO + reverse curriculum, {cfg.run.knot} L{cfg.run.randomize} {cfg.run.fidelity} ({run.name})"
-    log = _log_callback(w, run, cfg.run.log_freq, cfg.run.n_envs, rows, title)
+    log = log_callback(w, run, cfg.run.log_freq, cfg.run.n_envs, rows, title)
     every = max(cfg.run.checkpoint_freq // cfg.run.n_envs, 1) if cfg.run.checkpoint_freq else 0
 
     class Checkpoint(BaseCallback):
@@ -468,6 +283,18 @@ def main(argv=None) -> int:
     print(f"done: {path}")
     return 0
 
+
+__all__ = [
+    "RCConfig",
+    "final_evaluation",
+    "make_curriculum_envs",
+    "record_bank",
+    "resolve",
+    "results_record",
+    "save_policy",
+    "share_schedule",
+    "train_reverse_curriculum",
+]
 
 if __name__ == "__main__":
     raise SystemExit(main())
