@@ -1,6 +1,6 @@
 """Picture of a finished knot: front, side and top views side by side, saved as a PNG.
 
-    python -m knotenv.cli.render [--env ID] [--out docs/knot.png] [--seed S] [--fidelity F]
+    python -m knotenv.cli.render [--env ID] [--out docs/knot.png] [--seed S] [--fidelity F] [--beside ID]
 
 Runs one episode of the env's scripted policy (``scripted-symmetric`` for
 ``SymmetricKnot-v0``, ``scripted-asymmetric`` for ``AsymmetricKnot-v0``) until
@@ -8,6 +8,8 @@ the env ends it (the knot is released, seated and pull-tested), then renders
 the model cameras ``front``, ``side`` and ``top`` offscreen with the model's
 default geom-group visibility. Needs an OpenGL backend: ``MUJOCO_GL=egl`` on a
 headless machine (set here by default if nothing set it before MuJoCo was imported).
+``--beside ID`` ties a second env's knot the same way and puts its three views in a row below (e.g. the woven
+Persian knot above the symmetric one: ``--env knotenv/AsymmetricKnot-v0 --beside knotenv/SymmetricKnot-v0``).
 """
 
 from __future__ import annotations
@@ -85,6 +87,26 @@ def render_knot(
     Raises :class:`KnotNotTiedError` if the episode did not end in a verified knot
     (unless ``require_success=False``, which renders whatever the episode left).
     """
+    img = _knot_views(env_id, seed, fidelity, config, require_success)
+    out = Path(out)
+    _save_png_atomic(img, out)
+    return out
+
+
+def render_knots(env_ids: list[str], out: str | Path, seed: int = 0, fidelity: str = "standard") -> Path:
+    """:func:`render_knot` for each env, one row of three views each, top to bottom, in one PNG."""
+    rows = [_knot_views(e, seed, fidelity, None, True) for e in env_ids]
+    canvas = Image.new("RGB", (max(r.width for r in rows), sum(r.height for r in rows)), "white")
+    y = 0
+    for r in rows:
+        canvas.paste(r, (0, y))
+        y += r.height
+    out = Path(out)
+    _save_png_atomic(canvas, out)
+    return out
+
+
+def _knot_views(env_id: str, seed: int, fidelity: str, config, require_success: bool) -> Image.Image:
     env = gym.make(env_id, fidelity=fidelity, config=config)
     try:
         knot = env.unwrapped.knot
@@ -100,12 +122,11 @@ def render_knot(
         images = render_views(sim.model, sim.data)
     finally:
         env.close()
-    held = {True: "held the pull test", False: "did not hold", None: "not pull-tested"}[ep["holds"]]
-    caption = f"{ep['knot_class']} knot, {held}, seed {seed}, {fidelity}"
+    held = {True: "held", False: "did not hold", None: "not"}[ep["holds"]]
+    test = ep.get("hold_test") or "pull"
+    caption = f"{ep['knot_class']} knot, {held} the {test} hold test, seed {seed}, {fidelity}"
     labels = [f"front: {caption}", *VIEWS[1:]]
-    out = Path(out)
-    _save_png_atomic(compose(images, labels), out)
-    return out
+    return compose(images, labels)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -114,9 +135,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="docs/knot.png", help="PNG path (default docs/knot.png)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--fidelity", default="standard", help="standard | fast (default standard)")
+    p.add_argument("--beside", metavar="ID", help="a second env id: its knot's views in a row below")
     args = p.parse_args(argv)
     try:
-        path = render_knot(args.env, args.out, args.seed, args.fidelity)
+        if args.beside:
+            path = render_knots([args.env, args.beside], args.out, args.seed, args.fidelity)
+        else:
+            path = render_knot(args.env, args.out, args.seed, args.fidelity)
     except (KnotNotTiedError, ValueError, gym.error.Error) as e:
         return fail("error", e, 1)
     return wrote(path)

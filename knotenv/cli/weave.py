@@ -42,14 +42,16 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--palette", default=None, help="comma-separated #rrggbb colours (or dye names) for the tubes")
     p.add_argument(
         "--policy",
-        default="scripted-symmetric",
-        help=f"{' | '.join(builtin_names())} | path to an SB3 .zip",
+        default=None,
+        help=f"{' | '.join(builtin_names())} | path to an SB3 .zip (default: the --knot's scripted policy, else "
+        "scripted-symmetric)",
     )
     p.add_argument(
         "--knot",
-        choices=catalog.names(),
+        choices=[*catalog.names(), *sorted(catalog.aliases())],
         default=None,
-        help="knot env to wrap (default: asymmetric for scripted-asymmetric, else symmetric)",
+        help="knot env to wrap, by name or alias (persian = asymmetric; default: asymmetric for "
+        "scripted-asymmetric, else symmetric)",
     )
     p.add_argument("--randomize", type=int, default=0, choices=sorted(LEVELS))
     p.add_argument("--fidelity", default="fast", choices=FIDELITIES)
@@ -64,7 +66,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--rerun", default=None, metavar="OUT.rrd|spawn|serve")
     add_bind_argument(p)
     p.add_argument("--quiet", action="store_true", help="no per-knot lines")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.policy is None:  # the knot's own scripted policy (--knot persian ties Persian knots)
+        args.policy = catalog.get(catalog.resolve(args.knot)).policy_name if args.knot else "scripted-symmetric"
+    return args
 
 
 def _loom_config(args) -> dict | None:
@@ -76,7 +81,8 @@ def _loom_config(args) -> dict | None:
 
 def make_env(args):
     by_policy = catalog.by_policy_name(args.policy)
-    knot = args.knot or (by_policy.name if by_policy is not None else catalog.names()[0])
+    default = by_policy.name if by_policy is not None else catalog.names()[0]
+    knot = catalog.resolve(args.knot) if args.knot else default
     palette = [c.strip() for c in args.palette.split(",")] if args.palette else None
     return gym.make(
         "knotenv/LoomCycle-v0",

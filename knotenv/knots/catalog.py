@@ -41,6 +41,7 @@ class KnotSpec:
     warps: int = 2
     source: str = ""
     hold_test: str = "bare"
+    aliases: tuple[str, ...] = ()  # other names it goes by (command lines accept them: :func:`resolve`)
 
     def __post_init__(self):
         if not self.name or not self.name.isidentifier() or self.name == NONE:
@@ -104,6 +105,20 @@ def names() -> list[str]:
     return list(_CATALOG)
 
 
+def aliases() -> dict[str, str]:
+    """Every alias of a catalogued knot -> its name (e.g. ``persian`` -> ``asymmetric``)."""
+    return {a: s.name for s in _CATALOG.values() for a in s.aliases}
+
+
+def resolve(name: str) -> str:
+    """A knot's name from its name or one of its aliases (ValueError naming both lists otherwise)."""
+    if name in _CATALOG:
+        return name
+    if name in aliases():
+        return aliases()[name]
+    raise ValueError(f"knot {name!r} is not in the catalog; choose one of {names()} or an alias {sorted(aliases())}")
+
+
 def specs() -> list[KnotSpec]:
     return list(_CATALOG.values())
 
@@ -134,6 +149,7 @@ add(
         tails_between=2,
         plan="knotenv.policies.scripted:SymmetricKnotPolicy",
         source="thesis §1, Fig. 1.2 (Ghordes, symmetrical or double knot)",
+        aliases=("turkish", "ghiordes"),
     )
 )
 add(
@@ -148,5 +164,6 @@ add(
         source="thesis §1, Fig. 1.2 (Persian, non-symmetrical or single knot)",
         # its half turn round the open side's warp is held by the next weft, beaten down over it (issue 39)
         hold_test="woven",
+        aliases=("persian", "senneh"),
     )
 )
