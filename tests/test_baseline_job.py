@@ -15,7 +15,7 @@ from rich.console import Console
 
 import knotenv.eval.harness as ev
 from knotenv.training.baseline_job import LOG, REPORT, BaselineJob
-from tests.test_train import CONFIGS, TINY, kv, train_script
+from tests.test_train import CONFIGS, TINY_BC, kv, train_script
 
 SHORT = {"task.time_limit": 0.5}
 SETTINGS = {"episodes": 1, "seed": 5, "randomize": 0, "fidelity": "fast", "config": SHORT}
@@ -58,11 +58,12 @@ def test_baseline_played_during_training_gives_the_final_evaluations_figures(tmp
     runs = {}
     for on in (True, False):
         runs[on] = tmp_path / f"during_{on}"
-        over = {**TINY, "eval.freq": 0, "final_eval.episodes": 2, "final_eval.baseline_during_training": on}
+        over = {**TINY_BC, "eval.freq": 0, "final_eval.episodes": 2, "final_eval.baseline_during_training": on}
         argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(runs[on]), *kv(over)]
         assert train_script.main(argv) == 0
     assert "background evaluation failed" not in capsys.readouterr().out
     assert (runs[True] / REPORT).is_file() and not (runs[False] / REPORT).exists()
     assert _episodes(runs[True]) == _episodes(runs[False])
     report = json.loads((runs[True] / "eval.json").read_text())
-    assert list(report["policies"]) == [str(runs[True] / "model.zip"), "scripted-symmetric"]
+    clone = str(runs[True] / "bc" / "model.zip")
+    assert list(report["policies"]) == [str(runs[True] / "model.zip"), clone, "scripted-symmetric"]

@@ -41,6 +41,8 @@ TINY = {
     "final_eval.workers": 0,  # in this process (the main job's 2 Ray workers cannot record --rerun)
     "env.task.time_limit": 0.5,
 }
+# the main job (configs/default.yaml) clones DART demos first: two 50-step demos, a few epochs, in this process
+TINY_BC = {**TINY, "bc.demos": 2, "bc.workers": 1, "bc.epochs": 3, "bc.batch_size": 32, "ppo.value_warmup_rollouts": 1}
 
 
 def _load_train_script():
@@ -93,6 +95,10 @@ def test_fast_yaml_is_the_fast_fidelity():
         ("residual.scale=-1", ["residual.scale", "[0.0, 1.0]"]),
         ("ppo.batch_size=100000", ["ppo.batch_size", "n_steps"]),
         ("ppo.net_arch=[0]", ["ppo.net_arch"]),
+        ("bc.sigma=2", ["bc.sigma", "[0.0, 1.0]"]),
+        ("train.mode=residual", ["bc.demos", "train.mode=full"]),
+        ("normalize.reward=true", ["bc.demos", "normalize.reward=false"]),
+        ("ppo.activation=gelu", ["ppo.activation", "relu"]),
     ],
 )
 def test_bad_config_refused_before_training(tmp_path, capsys, override, words):
@@ -143,11 +149,12 @@ def test_resume_refuses_config_changes(tmp_path, capsys):
 # ---------------------------------------------------------------------------------------- end to end
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory):
-    """One CLI run of 128 steps (residual PPO): periodic eval, checkpoints, a 1-episode final eval recorded."""
+    """One CLI run of the main job (clone 2 DART demos, then 128 steps of PPO): periodic eval, checkpoints, the
+    best evaluation's policy kept, a 1-episode final eval of the policy, the clone and the script recorded."""
     base = tmp_path_factory.mktemp("train")
     run = base / "run"
     rrd = base / "rec" / "final.rrd"  # a folder that does not exist yet
-    argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), "--rerun", str(rrd), *kv(TINY)]
+    argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(run), "--rerun", str(rrd), *kv(TINY_BC)]
     rc = train_script.main(argv)
     assert rc == 0
     return run
@@ -164,6 +171,13 @@ def test_run_folder_contents(trained_run):
         "learning_curve.png",
         "run.json",
         "eval/evaluations.npz",
+        "bc/model.zip",
+        "bc/vecnormalize.pkl",
+        "bc/policy_meta.json",
+        "bc/bc.json",
+        "best/model.zip",
+        "best/best.json",
+        "last/model.zip",
     ):
         assert (run / name).is_file(), name
     assert not list(run.rglob(".*.tmp*"))  # no temporary files left behind
@@ -190,13 +204,17 @@ def test_run_folder_contents(trained_run):
     assert cfg["env_resolved"]["fast"]["task"]["time_limit"] == 0.5
     assert cfg["train"]["total_timesteps"] == 128
     meta = json.loads((run / "policy_meta.json").read_text())
-    assert meta["residual"] == {"base": "scripted-symmetric", "scale": 0.2}
+    assert meta["residual"] is None and meta["mode"] == "full"  # no script at run time
+    best = json.loads((run / "best" / "best.json").read_text())
+    assert meta["kept"] == "best" and meta["num_timesteps"] == best["timesteps"]
+    fit = json.loads((run / "bc" / "bc.json").read_text())
+    assert fit["demos"]["episodes"] == 2 and fit["demos"]["sigma"] == 0.02 and len(fit["fit"]["losses"]) == 3
     report = json.loads((run / "eval.json").read_text())
-    assert set(report["policies"]) == {str(run / "model.zip"), "scripted-symmetric"}
+    assert list(report["policies"]) == [str(run / "model.zip"), str(run / "bc" / "model.zip"), "scripted-symmetric"]
     for fig in report["policies"].values():
         assert fig["episodes"] == 1 and "success_rate" in fig
     recorded = sorted(p.name for p in (run.parent / "rec").glob("*.rrd"))
-    assert recorded == ["final_model.rrd", "final_scripted-symmetric.rrd"]  # one per policy of the final eval
+    assert len(recorded) == 3 and "final_scripted-symmetric.rrd" in recorded  # one per policy of the final eval
     with np.load(run / "eval" / "evaluations.npz") as d:
         assert list(d["timesteps"]) == [0, 64, 128]  # the untrained policy first
         assert d["successes"].shape == (3, 1)
@@ -211,24 +229,77 @@ def test_reloaded_model_acts_the_same(trained_run):
     run = trained_run
     obs, env = probe_obs()
     a = PPO.load(run / "model.zip", device="cpu")
-    b = PPO.load(run / "checkpoints" / "model_128_steps.zip", device="cpu")
+    b = PPO.load(run / "best" / "model.zip", device="cpu")
+    last = PPO.load(run / "last" / "model.zip", device="cpu")
+    ck = PPO.load(run / "checkpoints" / "model_128_steps.zip", device="cpu")
     vn = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    clone_vn = VecNormalize.load(str(run / "bc" / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    np.testing.assert_array_equal(vn.obs_rms.mean, clone_vn.obs_rms.mean)  # the demos' statistics, kept frozen
     x = vn.normalize_obs(obs)
     act_a, _ = a.predict(x, deterministic=True)
-    act_b, _ = b.predict(x, deterministic=True)
-    np.testing.assert_array_equal(act_a, act_b)
-    assert a.num_timesteps == 128
-    # the harness loader rebuilds the residual policy: clip(base + 0.2 * model(normalized obs))
+    np.testing.assert_array_equal(act_a, b.predict(x, deterministic=True)[0])
+    np.testing.assert_array_equal(last.predict(x, deterministic=True)[0], ck.predict(x, deterministic=True)[0])
+    assert last.num_timesteps == 128
+    # the harness loader: the model on the normalized observation, no base policy
+    pol = load_policy(str(run / "model.zip"), env)
+    for o, want in zip(obs, act_a, strict=True):
+        np.testing.assert_allclose(pol.predict(o, deterministic=True)[0], want, atol=1e-6)
+    # a checkpoint loads the same way (its stats and policy_meta.json sit next to it)
+    ckp = load_policy(str(run / "checkpoints" / "model_128_steps.zip"), env)
+    for o in obs:
+        np.testing.assert_allclose(
+            ckp.predict(o)[0], last.predict(vn.normalize_obs(o), deterministic=True)[0], atol=1e-6
+        )
+
+
+def test_the_fine_tune_starts_from_the_clone_and_warms_its_critic_up_first(tmp_path):
+    """The fine-tune starts as the clone; the first rollout's update moves only the critic, the next the actor.
+
+    (A checkpoint at 64 or 128 steps is taken after that rollout is collected and before its update; the run
+    goes on to 192 so that the end-of-run checkpoint does not overwrite the one at 128.)"""
+    from stable_baselines3 import PPO
+
+    from knotenv.training.trainer import train_model
+
+    over = {**TINY_BC, "eval.freq": 0, "checkpoint.freq": 64, "train.total_timesteps": 192}
+    run = tmp_path / "run"
+    train_model(resolve(CONFIGS / "default.yaml", over), run)
+
+    def weights(path):
+        return {k: v.numpy() for k, v in PPO.load(path, device="cpu").policy.state_dict().items()}
+
+    clone = weights(run / "bc" / "model.zip")
+    start = weights(run / "checkpoints" / "model_64_steps.zip")
+    warm = weights(run / "checkpoints" / "model_128_steps.zip")
+    end = weights(run / "model.zip")
+    actor = [k for k in clone if k.startswith(("mlp_extractor.policy_net", "action_net", "log_std"))]
+    critic = [k for k in clone if k.startswith(("mlp_extractor.value_net", "value_net"))]
+    for k in actor:
+        np.testing.assert_array_equal(start[k], clone[k])  # the clone's actor, copied
+        np.testing.assert_array_equal(warm[k], clone[k])  # the warm-up update left it alone
+    assert any(not np.array_equal(warm[k], start[k]) for k in critic)  # ... and trained the critic
+    assert any(not np.array_equal(end[k], clone[k]) for k in actor)  # then the actor trains
+
+
+def test_residual_model_loads_as_base_plus_scaled_correction(tmp_path):
+    """A residual run's model.zip loads in the harness as clip(base + scale * model(normalized obs))."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from knotenv.policies.loading import load_policy
+
+    model = _train(tmp_path, "ppo_residual.yaml")
+    run = next(tmp_path.iterdir())
+    obs, env = probe_obs()
+    meta = json.loads((run / "policy_meta.json").read_text())
+    scale = meta["residual"]["scale"]
+    assert meta["residual"]["base"] == "scripted-symmetric" and scale > 0
+    vn = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    act, _ = model.predict(vn.normalize_obs(obs), deterministic=True)
     pol = load_policy(str(run / "model.zip"), env)
     base = load_policy("scripted-symmetric", env)
-    for o, ar in zip(obs, act_a, strict=True):
-        got, _ = pol.predict(o, deterministic=True)
-        want = np.clip(base.predict(o)[0] + 0.2 * np.clip(ar, -1, 1), -1, 1)
-        np.testing.assert_allclose(got, want, atol=1e-6)
-    # a checkpoint loads the same way (its stats and policy_meta.json sit next to it)
-    ck = load_policy(str(run / "checkpoints" / "model_128_steps.zip"), env)
-    for o in obs:
-        np.testing.assert_allclose(ck.predict(o)[0], pol.predict(o)[0], atol=1e-6)
+    for o, ar in zip(obs, act, strict=True):
+        want = np.clip(base.predict(o)[0] + scale * np.clip(ar, -1, 1), -1, 1)
+        np.testing.assert_allclose(pol.predict(o, deterministic=True)[0], want, atol=1e-6)
 
 
 def test_resume_continues_the_timestep_count(trained_run):
@@ -238,7 +309,7 @@ def test_resume_continues_the_timestep_count(trained_run):
     before = json.loads((run / "run.json").read_text())
     rc = train_script.main(["--resume", str(run), "--total-timesteps", "256", "final_eval.episodes=0"])
     assert rc == 0
-    model = PPO.load(run / "model.zip", device="cpu")
+    model = PPO.load(run / "last" / "model.zip", device="cpu")  # model.zip: the best evaluation's policy
     assert model.num_timesteps == 256
     assert (run / "checkpoints" / "model_256_steps.zip").is_file()
     cfg = yaml.safe_load((run / "config.yaml").read_text())
@@ -261,9 +332,10 @@ def _train(tmp_path, name, **over):
 
 def test_training_is_seeded(tmp_path):
     obs, _ = probe_obs()
-    a = _train(tmp_path, "default.yaml", **{"train.seed": 3})
-    b = _train(tmp_path, "default.yaml", **{"train.seed": 3})
-    c = _train(tmp_path, "default.yaml", **{"train.seed": 4})
+    tiny = {k: v for k, v in TINY_BC.items() if k.startswith("bc.")}
+    a = _train(tmp_path, "default.yaml", **{**tiny, "train.seed": 3})
+    b = _train(tmp_path, "default.yaml", **{**tiny, "train.seed": 3})
+    c = _train(tmp_path, "default.yaml", **{**tiny, "train.seed": 4})
     pa, pb, pc = (m.predict(obs, deterministic=True)[0] for m in (a, b, c))
     np.testing.assert_array_equal(pa, pb)
     assert not np.array_equal(pa, pc)
@@ -329,7 +401,7 @@ def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monk
         return real_eval(model, env, n_eval_episodes, **kw)
 
     monkeypatch.setattr(callbacks, "evaluate_in_workers", eval_spy)
-    over = {**TINY, "eval.episodes": 3, "eval.n_envs": 2, "checkpoint.freq": 0, "train.total_timesteps": 64}
+    over = {**TINY_BC, "eval.episodes": 3, "eval.n_envs": 2, "checkpoint.freq": 0, "train.total_timesteps": 64}
     trainer.train_model(resolve(CONFIGS / "default.yaml", over), tmp_path / "run")
     assert made[1] == (2, "subproc")
     assert played == [3, 3]  # both evaluations (at 0 and 64 steps) played in the eval workers

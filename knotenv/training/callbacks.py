@@ -19,6 +19,8 @@ from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_wrapper
 
 from knotenv.training import run_dir as rd
 
+BEST_DIR = "best"  # the policy of the best periodic evaluation (eval.keep_best)
+
 
 def per_call(freq_steps: int, n_envs: int) -> int:
     """Env-step frequency → callback-call frequency (0 stays 0 = off)."""
@@ -72,9 +74,14 @@ class SuccessEvalCallback(EvalCallback):
         deterministic: bool = True,
         at_start: bool = True,
         verbose: int = 1,
+        keep_best: bool = False,
     ):
         self.at_start = at_start
         self.npz_path = Path(run_dir) / "eval" / "evaluations.npz"
+        self.keep_best = keep_best
+        self.best_dir = Path(run_dir) / BEST_DIR
+        best = rd.read_json(self.best_dir / "best.json") if keep_best else None
+        self.best_success = -1.0 if best is None else float(best["success_rate"])
         super().__init__(
             eval_env,
             n_eval_episodes=n_eval_episodes,
@@ -122,7 +129,62 @@ class SuccessEvalCallback(EvalCallback):
         tmp = self.log_path + ".npz"
         if os.path.exists(tmp):
             os.replace(tmp, self.npz_path)
+            if self.keep_best and self.evaluations_successes:
+                self._maybe_keep(float(np.mean(self.evaluations_successes[-1])))
         return cont
+
+    def _maybe_keep(self, success: float) -> None:
+        """Save the policy as ``best/`` when its evaluation beats every earlier one (ties keep the earlier)."""
+        if success <= self.best_success:
+            return
+        self.best_success = success
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            rd.save_vecnormalize(vn, self.best_dir / "vecnormalize.pkl")
+        rd.save_model(self.model, self.best_dir / "model.zip")
+        rd.write_json(self.best_dir / "best.json", {"timesteps": int(self.num_timesteps), "success_rate": success})
+        if self.verbose:
+            print(f"best so far: {100 * success:.0f} % at {self.num_timesteps} steps -> {self.best_dir}")
+
+
+class ValueWarmup(BaseCallback):
+    """The first ``rollouts`` rollouts' updates train only the value function: the actor's weights are frozen.
+
+    A policy cloned from demos starts with a critic that knows nothing; PPO's first advantages would then be
+    noise, and updating the actor on them moves a good policy at random. Freezing the actor (its parameters
+    get no gradient, so Adam leaves them as they are) while the critic fits the clone's returns avoids that.
+    """
+
+    def __init__(self, rollouts: int, verbose: int = 0):
+        super().__init__(verbose)
+        self.rollouts = int(rollouts)
+        self.seen = 0
+
+    def _actor_params(self):
+        pol = self.model.policy
+        return [*pol.mlp_extractor.policy_net.parameters(), *pol.action_net.parameters(), pol.log_std]
+
+    def _set_frozen(self, frozen: bool) -> None:
+        for prm in self._actor_params():
+            prm.requires_grad_(not frozen)
+
+    def _on_training_start(self) -> None:
+        already = self.model.num_timesteps // max(self.model.n_steps * self.model.n_envs, 1)
+        self.seen = int(already)
+        self._set_frozen(self.seen < self.rollouts)
+
+    def _on_rollout_end(self) -> None:  # the update of this rollout follows
+        self.seen += 1
+        frozen = self.seen <= self.rollouts
+        self._set_frozen(frozen)
+        if self.verbose and self.seen == self.rollouts + 1:
+            print(f"value warm-up done after {self.rollouts} rollouts; the actor trains from now on")
+
+    def _on_training_end(self) -> None:
+        self._set_frozen(False)
+
+    def _on_step(self) -> bool:
+        return True
 
 
 def evaluate_in_workers(model, env, n_eval_episodes, callback=None, **_) -> tuple[list, list]:

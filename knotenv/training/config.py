@@ -3,7 +3,8 @@
 A training YAML (``configs/*.yaml``) and ``key=value`` overrides only override
 these defaults. Sections: ``train`` (algorithm, env, vectorization, budget),
 ``residual`` (base policy and correction scale), ``normalize`` (VecNormalize),
-``ppo``/``sac`` (algorithm hyper-parameters), ``eval`` (the periodic
+``ppo``/``sac`` (algorithm hyper-parameters), ``bc`` (behaviour cloning from DART demos before PPO),
+``eval`` (the periodic
 EvalCallback), ``checkpoint``, ``final_eval`` (the harness run at the end) and
 ``env`` (overrides of :class:`knotenv.config.KnotEnvConfig`, applied on top of
 each fidelity). :func:`resolve` refuses an unknown key or a bad value with a
@@ -19,12 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from knotenv.config import FIDELITIES, make_config
 from knotenv import ladder_env_ids
+from knotenv.config import FIDELITIES, make_config
 from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml, to_dict
 from knotenv.envs.cameras import PixelsConfig, validate_pixels
 from knotenv.knots import catalog
 from knotenv.policies.loading import builtin_names, scripted_names
+from knotenv.training.algo_config import BCSection, PPOSection, SACSection
 
 
 def _one_of(names, what: str):
@@ -47,12 +49,6 @@ _base_policy = _one_of(scripted_names, "the scripted knots of the catalog")
 _baseline = _one_of(lambda: [*builtin_names(), "none"], "a built-in policy, or none")
 BIG = 10**12
 OBS_MODES = ("state", "pixels", "state+pixels")
-
-
-def _check_net_arch(path: str, value) -> tuple[int, ...]:
-    if not value or not all(float(v).is_integer() and 1 <= v <= 4096 for v in value):
-        raise ConfigError(f"{path}={list(value)!r} must be a non-empty list of layer sizes, integers in [1, 4096]")
-    return tuple(int(v) for v in value)
 
 
 @dataclass
@@ -79,7 +75,7 @@ class RunSection:
     n_envs: int = F(2, 1, 64, "parallel sub-envs")
     vec_env: str = F(
         "dummy",
-        doc="dummy: in-process; subproc: one process per sub-env; ray: sub-envs in Ray actors (docs/scaling.md)",
+        doc="dummy: in-process; subproc: one process per sub-env; ray: sub-envs in Ray actors (docs/how-to/ray.md)",
         choices=("dummy", "subproc", "ray"),
     )
     rollout: str = F(
@@ -133,43 +129,6 @@ class NormalizeSection:
 
 
 @dataclass
-class PPOSection:
-    learning_rate: float = F(3e-4, 1e-7, 1.0, doc="Adam learning rate (SB3's default)")
-    n_steps: int = F(
-        512, 2, 10**7, "rollout length per sub-env, env steps: about one and a half scripted-length episodes"
-    )
-    batch_size: int = F(128, 2, 10**7, "minibatch size, ≤ ppo.n_steps × train.n_envs")
-    n_epochs: int = F(10, 1, 1000, doc="passes over each rollout per update (SB3's default)")
-    gamma: float = F(0.99, 0.0, 1.0, doc="discount per env step of 10 ms: a horizon of about 100 steps, 1 s")
-    gae_lambda: float = F(0.95, 0.0, 1.0, doc="GAE bias–variance trade-off (SB3's default)")
-    clip_range: float = F(0.2, 0.0, 10.0, doc="clip range of the policy ratio (SB3's default)")
-    ent_coef: float = F(0.0, 0.0, 1.0, doc="weight of the entropy bonus (SB3's default)")
-    vf_coef: float = F(0.5, 0.0, 100.0, doc="weight of the value loss (SB3's default)")
-    max_grad_norm: float = F(0.5, 0.0, 1000.0, doc="gradient clipping norm (SB3's default)")
-    target_kl: float = F(0.0, 0.0, 10.0, "stop an update's epochs early above this KL; 0 = off")
-    log_std_init: float = F(0.0, -10.0, 2.0, "initial log std of the Gaussian policy")
-    use_sde: bool = F(False, doc="state-dependent (smooth) exploration noise")
-    net_arch: tuple = F((64, 64), check=_check_net_arch, doc="hidden layer sizes of the policy and value MLPs")
-    cnn_features_dim: int = F(256, 8, 4096, "pixel obs modes: output size of SB3's NatureCNN image encoder")
-
-
-@dataclass
-class SACSection:
-    learning_rate: float = F(3e-4, 1e-7, 1.0, doc="Adam learning rate of actor and critics (SB3's default)")
-    buffer_size: int = F(200_000, 100, 10**8, doc="replay buffer size, transitions")
-    learning_starts: int = F(1000, 0, BIG, "env steps of warm-up before updates")
-    batch_size: int = F(256, 1, 10**6, doc="minibatch size of each gradient step (SB3's default)")
-    tau: float = F(0.005, 0.0, 1.0, doc="soft-update rate of the target critics (SB3's default)")
-    gamma: float = F(0.99, 0.0, 1.0, doc="discount per env step of 10 ms: a horizon of about 100 steps, 1 s")
-    train_freq: int = F(1, 1, 10**6, "env steps (per sub-env) between updates")
-    gradient_steps: int = F(1, -1, 10**4, "-1: as many as env steps collected")
-    ent_coef_auto: bool = F(True, doc="learn the entropy coefficient")
-    ent_coef_init: float = F(0.01, 1e-8, 10.0, "initial (or fixed) entropy coefficient")
-    log_std_init: float = F(-3.0, -10.0, 2.0, doc="initial log std of the actor: small initial noise (SB3's default)")
-    net_arch: tuple = F((256, 256), check=_check_net_arch, doc="hidden layer sizes of the actor and critics")
-
-
-@dataclass
 class EvalSection:
     """The periodic EvalCallback: ``eval/success_rate`` in TensorBoard and ``eval/evaluations.npz``."""
 
@@ -190,6 +149,11 @@ class EvalSection:
     randomize: int = F(-1, -1, 2, "-1: same as train.randomize")
     deterministic: bool = F(True, doc="evaluate the mean action, without exploration noise")
     at_start: bool = F(True, doc="also evaluate the untrained policy at step 0")
+    keep_best: bool = F(
+        False,
+        doc="model.zip is the policy of the best periodic evaluation (the earliest of equals, the step-0 "
+        "policy included) rather than the last: a fine-tune that does not improve on its start keeps the start",
+    )
 
 
 @dataclass
@@ -234,6 +198,7 @@ class TrainConfig:
     normalize: NormalizeSection = field(default_factory=NormalizeSection)
     ppo: PPOSection = field(default_factory=PPOSection)
     sac: SACSection = field(default_factory=SACSection)
+    bc: BCSection = field(default_factory=BCSection)
     eval: EvalSection = field(default_factory=EvalSection)
     checkpoint: CheckpointSection = field(default_factory=CheckpointSection)
     final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
@@ -266,6 +231,24 @@ def _check_ray(t: RunSection, final_workers: int) -> None:
         raise ConfigError(f"train.ray_address: {e}") from None
 
 
+def _check_bc(cfg: TrainConfig) -> None:
+    t = cfg.train
+    if cfg.bc.demos == 0:
+        return
+    if (t.algo, t.mode, t.obs_mode) != ("ppo", "full", "state"):
+        raise ConfigError(
+            "bc.demos > 0 clones the script into a PPO policy that controls everything from the state: it needs "
+            f"train.algo=ppo, train.mode=full and train.obs_mode=state (got {t.algo}, {t.mode}, {t.obs_mode})"
+        )
+    if not cfg.normalize.obs or cfg.normalize.reward:
+        raise ConfigError(
+            "bc.demos > 0 needs normalize.obs=true and normalize.reward=false: the clone reads observations "
+            "normalized by its demos' statistics, which stay fixed while PPO fine-tunes it"
+        )
+    if cfg.ppo.use_sde:
+        raise ConfigError("bc.demos > 0 needs ppo.use_sde=false (the clone's exploration is a plain Gaussian)")
+
+
 def validate(cfg: TrainConfig) -> TrainConfig:
     """Check every field and the cross-field rules; also builds the env configs to check ``env``."""
     check_tree(cfg)
@@ -287,6 +270,7 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             f"ppo.use_sde=false (got {t.algo}, {t.vec_env}, {t.obs_mode}, use_sde={p.use_sde}); "
             "for the others set train.rollout=lockstep (SB3's own)"
         )
+    _check_bc(cfg)
     if t.algo == "sac" and cfg.sac.batch_size > cfg.sac.buffer_size:
         raise ConfigError(f"sac.batch_size={cfg.sac.batch_size} must be <= sac.buffer_size={cfg.sac.buffer_size}")
     _check_ray(t, cfg.final_eval.workers)

@@ -22,7 +22,12 @@ from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 
-_ACTIVATIONS = {th.nn.Tanh: np.tanh, th.nn.ReLU: lambda x: np.maximum(x, 0.0)}
+
+def _relu(x: np.ndarray) -> np.ndarray:
+    return np.maximum(x, 0.0)
+
+
+_ACTIVATIONS = {th.nn.Tanh: np.tanh, th.nn.ReLU: _relu}  # module-level functions: the actor pickles
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 

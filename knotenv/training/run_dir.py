@@ -48,6 +48,12 @@ def write_json(path: str | Path, data: Any) -> Path:
     return write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
 
 
+def read_json(path: str | Path) -> Any:
+    """The JSON in ``path``, or None when there is no such file."""
+    p = Path(path)
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
 def _json_default(o):
     if hasattr(o, "tolist"):
         return o.tolist()

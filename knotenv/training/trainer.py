@@ -5,12 +5,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from knotenv.config import ConfigError
 from knotenv.configtree import to_dict
@@ -18,13 +19,16 @@ from knotenv.machine import versions
 from knotenv.training import run_dir as rd
 from knotenv.training.baseline_job import BaselineJob
 from knotenv.training.callbacks import (
+    BEST_DIR,
     AtomicCheckpointCallback,
     SuccessEvalCallback,
     ThroughputCallback,
+    ValueWarmup,
     save_checkpoint,
 )
 from knotenv.training.config import TrainConfig, to_resolved_dict
 from knotenv.training.envs import make_vec_env, normalize
+from knotenv.training.learning_curve import plot_learning_curve
 
 EVAL_SEED_OFFSET = 1_000_000  # the periodic eval env's seeds never collide with training seeds
 
@@ -57,50 +61,35 @@ def _gamma(cfg: TrainConfig) -> float:
     return cfg.ppo.gamma if cfg.train.algo == "ppo" else cfg.sac.gamma
 
 
+# fields of the ppo/sac sections that are not SB3 constructor arguments of the same name (they go elsewhere)
+NOT_SB3_ARGS = {"net_arch", "activation", "log_std_init", "cnn_features_dim", "value_warmup_rollouts"}
+
+
+def sb3_kwargs(section, algo_class: type) -> dict[str, Any]:
+    """The section's fields that are keyword arguments of ``algo_class`` (same name, same meaning)."""
+    accepted = inspect.signature(algo_class.__init__).parameters
+    return {
+        f.name: getattr(section, f.name)
+        for f in dataclasses.fields(section)
+        if f.name in accepted and f.name not in NOT_SB3_ARGS
+    }
+
+
 def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
+    from knotenv.learning.bc import policy_kwargs
+
     t = cfg.train
     common = {"tensorboard_log": tb_dir, "seed": t.seed, "device": t.device, "verbose": t.verbose}
+    cls = _algo_class(t)
     if t.algo == "ppo":
         p = cfg.ppo
-        arch = list(p.net_arch)
-        kw = {"net_arch": {"pi": arch, "vf": arch}, "log_std_init": p.log_std_init, **_cnn_kwargs(cfg)}
-        return _algo_class(t)(
-            POLICIES[t.obs_mode],
-            venv,
-            learning_rate=p.learning_rate,
-            n_steps=p.n_steps,
-            batch_size=p.batch_size,
-            n_epochs=p.n_epochs,
-            gamma=p.gamma,
-            gae_lambda=p.gae_lambda,
-            clip_range=p.clip_range,
-            ent_coef=p.ent_coef,
-            vf_coef=p.vf_coef,
-            max_grad_norm=p.max_grad_norm,
-            target_kl=p.target_kl or None,
-            use_sde=p.use_sde,
-            policy_kwargs=kw,
-            **common,
-        )
-    from stable_baselines3 import SAC
-
+        kw = {**policy_kwargs(p.net_arch, p.activation, p.log_std_init), **_cnn_kwargs(cfg)}
+        args = {**sb3_kwargs(p, cls), "target_kl": p.target_kl or None}  # 0 = off
+        return cls(POLICIES[t.obs_mode], venv, policy_kwargs=kw, **args, **common)
     s = cfg.sac
-    ent = f"auto_{s.ent_coef_init}" if s.ent_coef_auto else s.ent_coef_init
-    return SAC(
-        POLICIES[t.obs_mode],
-        venv,
-        learning_rate=s.learning_rate,
-        buffer_size=s.buffer_size,
-        learning_starts=s.learning_starts,
-        batch_size=s.batch_size,
-        tau=s.tau,
-        gamma=s.gamma,
-        train_freq=s.train_freq,
-        gradient_steps=s.gradient_steps,
-        ent_coef=ent,
-        policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init},
-        **common,
-    )
+    args = {**sb3_kwargs(s, cls), "ent_coef": f"auto_{s.ent_coef_init}" if s.ent_coef_auto else s.ent_coef_init}
+    kw = {"net_arch": list(s.net_arch), "log_std_init": s.log_std_init}
+    return cls(POLICIES[t.obs_mode], venv, policy_kwargs=kw, **args, **common)
 
 
 def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
@@ -119,38 +108,6 @@ def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
         "pixels": None if t.obs_mode == "state" else to_dict(cfg.pixels),
         "num_timesteps": None if model is None else int(model.num_timesteps),
     }
-
-
-def plot_learning_curve(npz_path: Path, png_path: Path, title: str) -> Path | None:
-    """Success rate (and mean return) vs timesteps from the EvalCallback's ``evaluations.npz``."""
-    if not npz_path.is_file():
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with np.load(npz_path) as d:
-        steps = d["timesteps"]
-        ret = d["results"].mean(axis=1)
-        succ = d["successes"].mean(axis=1) if "successes" in d else None
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
-    if succ is not None:
-        ax.plot(steps, 100 * succ, "o-", color="C0", label="success rate")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("eval success rate (%)")
-    ax.set_ylim(-5, 105)
-    ax.grid(alpha=0.3)
-    ax2 = ax.twinx()
-    ax2.plot(steps, ret, "s--", color="C1", alpha=0.6, label="mean return")
-    ax2.set_ylabel("eval mean return")
-    lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower right")
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    rd.atomic_write(png_path, lambda tmp: fig.savefig(tmp, format="png"))
-    plt.close(fig)
-    return png_path
 
 
 def _final_settings(cfg: TrainConfig) -> dict[str, Any]:
@@ -187,7 +144,8 @@ def final_evaluation(
     from knotenv.eval.harness import evaluate
 
     model = str(run / "model.zip")
-    specs = [model] + ([fe.baseline] if fe.baseline != "none" else [])
+    clone = run / "bc" / "model.zip"
+    specs = [model] + ([str(clone)] if clone.is_file() else []) + ([fe.baseline] if fe.baseline != "none" else [])
     common = _final_settings(cfg)
     if fe.workers > 0:
         common.update(ray=cfg.train.ray_address, workers=fe.workers)
@@ -235,6 +193,34 @@ def _make_envs(cfg: TrainConfig, seed: int):
     return venv, eval_env
 
 
+def _save_final(cfg: TrainConfig, model, run: Path) -> None:
+    """model.zip (+ vecnormalize.pkl, policy_meta.json): the last policy, or with ``eval.keep_best`` the best
+    periodic evaluation's (``best/best.json`` says which; ``last/`` then keeps the last)."""
+    vn = model.get_vec_normalize_env()
+    best = rd.read_json(run / BEST_DIR / "best.json") if cfg.eval.keep_best else None
+    meta = policy_meta(cfg, model)
+    if best is not None:
+        last = run / "last"
+        rd.save_model(model, last / "model.zip")
+        if vn is not None:
+            rd.save_vecnormalize(vn, last / "vecnormalize.pkl")
+        rd.write_json(last / "policy_meta.json", meta)
+        for name in ("model.zip", "vecnormalize.pkl"):
+            src = run / BEST_DIR / name
+            if src.is_file():
+                rd.atomic_write(run / name, lambda tmp, src=src: shutil.copyfile(src, tmp), suffix=src.suffix)
+        meta = {**meta, "num_timesteps": best["timesteps"], "kept": "best", "best": best}
+        print(
+            f"model.zip: the best periodic evaluation's policy ({100 * best['success_rate']:.0f} % at "
+            f"{best['timesteps']} steps); the last is in {last}"
+        )
+    else:
+        rd.save_model(model, run / "model.zip")
+        if vn is not None:
+            rd.save_vecnormalize(vn, run / "vecnormalize.pkl")
+    rd.write_json(run / "policy_meta.json", meta)
+
+
 def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: str = ""):
     """Build (or reload) and learn; save model.zip, vecnormalize.pkl, policy_meta.json and a final checkpoint.
 
@@ -270,12 +256,19 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         steps, zip_path, vn_path = ckpt
         if vn_path is not None:
             venv = VecNormalize.load(str(vn_path), venv)
-            venv.training = True
+            venv.training = cfg.bc.demos == 0  # a clone's fine-tune keeps its demos' statistics
         elif cfg.normalize.obs or cfg.normalize.reward:
             raise ConfigError(f"--resume {run}: checkpoint {zip_path.name} has no VecNormalize stats next to it")
         model = _algo_class(t).load(str(zip_path), env=venv, device=t.device, tensorboard_log=tb)
         model.set_random_seed(seed)
         print(f"resuming {run} from {zip_path.name} at {model.num_timesteps} steps")
+    elif cfg.bc.demos > 0:  # clone DART demos, then fine-tune the clone on observations normalized as it saw them
+        from knotenv.training.clone_start import clone_into_run, frozen_normalize, start_from_clone
+
+        clone, clone_vn = clone_into_run(cfg, run, venv.observation_space, venv.action_space, verbose=t.verbose)
+        venv = frozen_normalize(venv, clone_vn)
+        model = build_model(cfg, venv, tb)
+        start_from_clone(model, clone)
     else:
         venv = normalize(venv, cfg, gamma, training=True)
         model = build_model(cfg, venv, tb)
@@ -296,8 +289,11 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
                 deterministic=cfg.eval.deterministic,
                 at_start=cfg.eval.at_start,
                 verbose=t.verbose,
+                keep_best=cfg.eval.keep_best,
             )
         )
+    if t.algo == "ppo" and cfg.ppo.value_warmup_rollouts > 0:
+        callbacks.append(ValueWarmup(cfg.ppo.value_warmup_rollouts, verbose=t.verbose))
     meter = ThroughputCallback()
     callbacks.append(meter)
     remaining = t.total_timesteps - model.num_timesteps
@@ -320,11 +316,7 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
         if interrupted:
             print(f"\ninterrupted at {model.num_timesteps} steps; continue with: python train.py --resume {run}")
             raise KeyboardInterrupt
-        rd.save_model(model, run / "model.zip")
-        vn = model.get_vec_normalize_env()
-        if vn is not None:
-            rd.save_vecnormalize(vn, run / "vecnormalize.pkl")
-        rd.write_json(run / "policy_meta.json", policy_meta(cfg, model))
+        _save_final(cfg, model, run)
     finally:
         venv.close()
         if eval_env is not None:

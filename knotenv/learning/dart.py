@@ -1,0 +1,176 @@
+"""Scripted demonstrations with DART noise injection (Laskey et al. 2017), for behaviour cloning.
+
+The scripted knot plays each episode, but the action that the env *executes* is the script's action plus
+Gaussian noise of standard deviation ``sigma`` (normalized action units, clipped to [-1, 1]), while the
+*label* kept for cloning is the script's clean action. The clone so sees the states that its own small
+errors lead to, and what the script does to recover from them. Clean demonstrations (``sigma = 0``) never
+leave the script's own path, and a clone trained on them compounds its errors (0/10 knots in the probe of
+``/work/shared/notes/learning-anchors.md``); ``sigma = 0.02`` gave 10/10 at level 0 and 9/10 at level 1
+from 100 demos; ``sigma = 0.05`` rarely reaches the release, so its clones never learn it.
+
+Episode ``i`` uses seed ``seed + i`` and its own noise stream (drawn from that seed), so the demos are the
+same whatever the number of worker processes. Every episode is played by the one episode loop
+(:func:`knotenv.eval.episode.run_episode`) and kept, failures included: their labels are still the script's.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+from knotenv.eval.episode import run_episode
+from knotenv.policies.loading import load_policy
+
+NOISE_STREAM = 0xDA27  # mixed into each episode's seed for its noise stream (separate from the env's)
+
+
+class NoisyExpert:
+    """A policy that plays ``expert``'s action plus N(0, sigma²) noise and keeps (observation, clean action).
+
+    ``predict`` returns the noisy, clipped action that the env executes; :attr:`obs` and :attr:`labels`
+    hold, per step of the current episode, the observation the expert saw and its clean (clipped) action.
+    """
+
+    def __init__(self, expert, sigma: float, name: str = "dart"):
+        sigma = float(sigma)
+        if not np.isfinite(sigma) or not 0.0 <= sigma <= 1.0:
+            raise ValueError(f"sigma={sigma!r} is out of range; allowed [0, 1] (normalized action units)")
+        self.expert, self.sigma, self.name = expert, sigma, name
+        self.rng = np.random.default_rng(NOISE_STREAM)
+        self.obs: list[np.ndarray] = []
+        self.labels: list[np.ndarray] = []
+        self.executed: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self.obs, self.labels, self.executed = [], [], []
+        if hasattr(self.expert, "reset"):
+            self.expert.reset()
+
+    def seed_episode(self, episode_seed: int) -> None:
+        self.rng = np.random.default_rng([int(episode_seed), NOISE_STREAM])
+        if hasattr(self.expert, "seed_episode"):
+            self.expert.seed_episode(episode_seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        action, state = self.expert.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        clean = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+        noisy = clean if self.sigma == 0.0 else clean + self.sigma * self.rng.standard_normal(clean.shape)
+        noisy = np.clip(noisy, -1.0, 1.0).astype(np.float32)
+        self.obs.append(np.array(obs, dtype=np.float32))
+        self.labels.append(clean)
+        self.executed.append(noisy)
+        return noisy, state
+
+
+@dataclass
+class Demos:
+    """Demonstrations for cloning: stacked per-step observations and clean labels, and per-episode facts."""
+
+    obs: np.ndarray  # (steps, obs_dim) float32
+    actions: np.ndarray  # (steps, act_dim) float32: the script's clean actions (the labels)
+    episode_lengths: np.ndarray  # (episodes,) int
+    successes: np.ndarray  # (episodes,) bool: verified knot in the noisy demo
+    seeds: np.ndarray  # (episodes,) int
+    settings: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    @property
+    def episodes(self) -> int:
+        return len(self.episode_lengths)
+
+    def first(self, n: int) -> Demos:
+        """The first ``n`` episodes (the demos of a smaller budget are a prefix of a larger one's)."""
+        if not 1 <= n <= self.episodes:
+            raise ValueError(f"n={n} must lie in [1, {self.episodes}]")
+        steps = int(self.episode_lengths[:n].sum())
+        return Demos(
+            self.obs[:steps],
+            self.actions[:steps],
+            self.episode_lengths[:n],
+            self.successes[:n],
+            self.seeds[:n],
+            {**self.settings, "episodes": n},
+            self.wall_s,
+        )
+
+    def summary(self) -> dict:
+        return {
+            **self.settings,
+            "episodes": self.episodes,
+            "steps": int(self.episode_lengths.sum()),
+            "script_successes": int(self.successes.sum()),
+            "wall_s": self.wall_s,
+        }
+
+
+def _play(args) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
+    """One worker's share: (seed, obs, labels, success) per episode."""
+    env_id, expert, seeds, sigma, randomize, fidelity, config, threads = args
+    import torch
+
+    import knotenv  # noqa: F401  (registers the env ids in a spawned worker)
+
+    torch.set_num_threads(threads)
+    env = gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
+    try:
+        policy = NoisyExpert(load_policy(expert, env), sigma)
+        out = []
+        for s in seeds:
+            ep = run_episode(env, policy, int(s))
+            out.append((int(s), np.stack(policy.obs), np.stack(policy.labels), ep.success))
+        return out
+    finally:
+        env.close()
+
+
+def collect(
+    episodes: int,
+    sigma: float = 0.02,
+    *,
+    env_id: str = "knotenv/SymmetricKnot-v0",
+    expert: str = "scripted-symmetric",
+    seed: int = 50_000,
+    randomize: int = 1,
+    fidelity: str = "fast",
+    config: dict | None = None,
+    workers: int = 1,
+) -> Demos:
+    """``episodes`` DART demos of ``expert`` (seeds ``seed, seed+1, ...``), on ``workers`` processes."""
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers={workers!r} must be an integer >= 1")
+    NoisyExpert(None, sigma)  # checks sigma before any process starts
+    t0 = time.perf_counter()
+    seeds = np.arange(seed, seed + episodes)
+    workers = min(workers, episodes)
+    jobs = [(env_id, expert, seeds[k::workers], sigma, randomize, fidelity, config, 1) for k in range(workers)]
+    if workers == 1:
+        parts = [_play(jobs[0])]
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            parts = pool.map(_play, jobs)
+    rows = sorted((r for part in parts for r in part), key=lambda r: r[0])
+    return Demos(
+        obs=np.concatenate([r[1] for r in rows]),
+        actions=np.concatenate([r[2] for r in rows]),
+        episode_lengths=np.array([len(r[1]) for r in rows]),
+        successes=np.array([r[3] for r in rows], dtype=bool),
+        seeds=np.array([r[0] for r in rows]),
+        settings={
+            "env_id": env_id,
+            "expert": expert,
+            "sigma": float(sigma),
+            "seed": int(seed),
+            "randomize": int(randomize),
+            "fidelity": fidelity,
+        },
+        wall_s=time.perf_counter() - t0,
+    )
+
+
+__all__ = ["Demos", "NoisyExpert", "collect"]
