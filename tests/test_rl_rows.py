@@ -72,6 +72,10 @@ def test_a_resumed_run_continues_its_steps_and_its_schedule(rc_run, tmp_path):
     assert after["rows"][: len(before["rows"])] == before["rows"]
     assert after["rows"][-1]["timesteps"] >= 192
     assert sum(after["schedule"]["episodes"]) > sum(before["schedule"]["episodes"])  # counted on, not afresh
+    rec = rc.results_record(run)
+    assert [s["started_at_steps"] for s in rec["segments"]] == [0, before["rows"][-1]["timesteps"]]
+    assert rec["policy"]["episodes"] == 1 and rec["curriculum_reached"] == after["rows"][-1]
+    assert rec["machine"]["git"]["commit"]
 
 
 def _play_demo_actions(w: ReverseCurriculum, bank) -> bool:

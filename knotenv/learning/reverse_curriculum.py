@@ -25,6 +25,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -132,10 +134,13 @@ def _save(model, zip_path: Path) -> None:
     atomic_write(zip_path, model.save, suffix=".zip")
 
 
-def train_reverse_curriculum(config=None, run_dir: str | Path = "runs/ppo_reverse_curriculum", resume=False) -> Path:
+def train_reverse_curriculum(
+    config=None, run_dir: str | Path = "runs/ppo_reverse_curriculum", resume=False, command: str = ""
+) -> Path:
     """Record demos (or use ``demos.path``), train PPO from their states with the reverse curriculum, save and
     evaluate from the standard reset. ``config``: an :class:`RCConfig`, a YAML path or a dict of overrides.
-    Returns the path of ``model.zip`` (with ``vecnormalize.pkl`` and ``policy_meta.json`` beside it)."""
+    Returns the path of ``model.zip`` (with ``vecnormalize.pkl`` and ``policy_meta.json`` beside it); ``run.json``
+    lists each training segment (command, steps, wall time)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -189,6 +194,7 @@ def train_reverse_curriculum(config=None, run_dir: str | Path = "runs/ppo_revers
                 _save(self.model, run / CKPT_DIR / f"model_{self.num_timesteps}_steps.zip")
             return True
 
+    t_start, steps_start = time.perf_counter(), model.num_timesteps
     try:
         model.learn(
             cfg.run.total_timesteps - model.num_timesteps, callback=[log, Checkpoint()], reset_num_timesteps=not ckpt
@@ -199,6 +205,10 @@ def train_reverse_curriculum(config=None, run_dir: str | Path = "runs/ppo_revers
     _save(model, run / CKPT_DIR / f"model_{model.num_timesteps}_steps.zip")
     venv.close()
     model_path = save_policy(cfg, model, run)
+    info = json.loads((run / "run.json").read_text()) if (run / "run.json").is_file() else {"segments": []}
+    seg = {"command": command, "started_at_steps": steps_start, "num_timesteps": int(model.num_timesteps)}
+    info["segments"].append({**seg, "wall_s": time.perf_counter() - t_start, "progress": w.progress})
+    write_json_atomic(run / "run.json", info)
     if cfg.final_eval.episodes > 0:
         final_evaluation(cfg, model_path, run / "eval.json")
     return model_path
@@ -251,8 +261,14 @@ def results_record(run: Path, eval_json: Path | None = None) -> dict:
     eval_json = Path(eval_json or run / "eval.json")
     ev = json.loads(eval_json.read_text()) if eval_json.is_file() else None
     cur = json.loads((run / "curriculum.json").read_text())
+    info = json.loads((run / "run.json").read_text()) if (run / "run.json").is_file() else {}
+    figures = ("success_rate", "ci95", "episodes", "successes", "failure_reasons")
     return {
         "kind": "ppo_reverse_curriculum",
+        "policy": None if ev is None else {f: v.get(f) for v in ev["policies"].values() for f in figures},
+        "curriculum_reached": cur["rows"][-1] if cur["rows"] else None,
+        "eval_command": None if ev is None else ev.get("command"),
+        "segments": info.get("segments"),
         "config": yaml.safe_load((run / "config.yaml").read_text()),
         "curriculum": cur,
         "eval": ev,
@@ -279,7 +295,10 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, stop)
 
     cfg = None if a.resume else resolve(a.config, parse_kv(a.overrides))
-    path = train_reverse_curriculum(cfg, a.run_dir, resume=a.resume)
+    command = shlex.join(
+        ["python", "-m", "knotenv.learning.reverse_curriculum", *(argv if argv is not None else sys.argv[1:])]
+    )
+    path = train_reverse_curriculum(cfg, a.run_dir, resume=a.resume, command=command)
     print(f"done: {path}")
     return 0
 
