@@ -36,7 +36,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
     p.add_argument("--episodes", type=int, default=20, help="episodes per policy (default 20)")
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED+i (default 0)")
-    p.add_argument("--randomize", type=int, default=0, help="randomization level 0-3; 3 adds sensing and drive disturbances (default 0)")
+    p.add_argument(
+        "--randomize",
+        type=int,
+        default=0,
+        help="randomization level 0-3; 3 adds sensing and drive disturbances (default 0)",
+    )
     p.add_argument("--fidelity", default="standard", help="standard | fast (default standard)")
     p.add_argument("--config", metavar="PATH", help="YAML config overrides")
     p.add_argument("--json", metavar="OUT", help="write the report as JSON (atomically)")
