@@ -20,7 +20,7 @@ ROOT = Path(__file__).parents[1]
 # of the package-cycle check.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tools", ("train", "knotenv.cli", "knotenv.bench", "knotenv.benchmark")),
-    ("training", ("knotenv.training", "knotenv.learning")),
+    ("training", ("knotenv.training", "knotenv.learning", "knotenv.datasets")),
     ("distributed", ("knotenv.distributed",)),
     ("eval", ("knotenv.eval",)),
     ("policies", ("knotenv.policies", "knotenv.viz")),
