@@ -41,8 +41,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from knotenv.loom.builder import BEAT_FORCE_PER_WIDTH, PARK_CLEAR
-from knotenv.loom.config import LoomConfig
+from knotenv.loom.builder import PARK_CLEAR
 from knotenv.loom.drives import KnifeFault, MechanismFault, PhaseRecord, Servo, Trapezoid, WeftBreak, geneva_angle
 from knotenv.loom.pile import PilePreparation
 from knotenv.loom.servos import LoomServos
@@ -51,20 +50,6 @@ from knotenv.loom.servos import LoomServos
 # ------------------------------------------------------------------------------------------ simulator
 class LoomMechanisms(PilePreparation, LoomServos):
     """Runs the mechanism phases; every duration is simulated time until the goal is reached."""
-
-    def __init__(
-        self,
-        lc: LoomConfig,
-        knots: int,
-        pitch: float,
-        tension: float,
-        palette_size: int,
-        beat_force_per_width: float = BEAT_FORCE_PER_WIDTH,
-    ):
-        """``beat_force_per_width``: the sley's beat-up force per metre of weft, N/m (the knot env's
-        ``weft.beat_force_per_width``; :class:`knotenv.loom.builder.Geometry` gives the press its patch's share)."""
-        super().__init__(lc, knots, pitch, tension, palette_size, beat_force_per_width)
-        self.reset()
 
     def reset(self, rng: np.random.Generator | None = None):
         """Heddle neutral, carrier and cutter parked left, sley up and swung out, weft on the fell, arm at pair 0.

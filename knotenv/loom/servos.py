@@ -38,6 +38,8 @@ class LoomServos:
         palette_size: int,
         beat_force_per_width: float = BEAT_FORCE_PER_WIDTH,
     ):
+        """``beat_force_per_width``: the sley's beat-up force per metre of weft, N/m (the knot env's
+        ``weft.beat_force_per_width``; :class:`knotenv.loom.builder.Geometry` gives the press its patch's share)."""
         self.lc = lc
         self.geo = Geometry(lc, knots, pitch, beat_force_per_width)
         self.tension = tension
@@ -51,6 +53,12 @@ class LoomServos:
         self.loads: dict[str, float] = {}
         self.last_trace: dict[str, np.ndarray] = {}
         self.last_pile: dict = {}
+        self.reset()
+
+    def reset(self, rng: np.random.Generator | None = None):
+        """The model as built, at rest (:class:`~knotenv.loom.mechanisms.LoomMechanisms` adds its phase state)."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
 
     def set_warps(self, x: np.ndarray, tension: np.ndarray):
         """Stand each warp at its own ``x`` (m, loom frame) and pull it with its own ``tension`` (N).
