@@ -28,6 +28,49 @@ from knotenv.policies.loading import load_policy
 NOISE_STREAM = 0xDA27  # mixed into each episode's seed for its noise stream (separate from the env's)
 
 
+def noise_rng(episode_seed: int) -> np.random.Generator:
+    """The DART noise stream of the episode reset with ``episode_seed`` (independent of the env's own)."""
+    return np.random.default_rng([int(episode_seed), NOISE_STREAM])
+
+
+def add_noise(clean: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """The executed action: ``clip(clean + sigma * N(0, 1), -1, 1)`` (``clean`` itself for ``sigma = 0``)."""
+    noisy = clean if sigma == 0.0 else clean + sigma * rng.standard_normal(np.shape(clean))
+    return np.clip(noisy, -1.0, 1.0).astype(np.float32)
+
+
+def check_sigma(sigma) -> float:
+    sigma = float(sigma)
+    if not np.isfinite(sigma) or not 0.0 <= sigma <= 1.0:
+        raise ValueError(f"sigma={sigma!r} is out of range; allowed [0, 1] (normalized action units)")
+    return sigma
+
+
+class ActionNoise(gym.Wrapper):
+    """The env executes ``clip(action + N(0, sigma²), -1, 1)``; ``info["executed_action"]`` says what it ran.
+
+    The noise stream restarts at each seeded reset from that seed (:func:`noise_rng`), so an expert playing
+    the env through this wrapper sees exactly the states that :class:`NoisyExpert` would lead it to.
+    """
+
+    def __init__(self, env: gym.Env, sigma: float):
+        super().__init__(env)
+        self.sigma = check_sigma(sigma)
+        self.rng = noise_rng(0)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self.rng = noise_rng(seed)
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        clean = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+        executed = add_noise(clean, self.sigma, self.rng)
+        obs, reward, terminated, truncated, info = self.env.step(executed)
+        info["executed_action"] = executed
+        return obs, reward, terminated, truncated, info
+
+
 class NoisyExpert:
     """A policy that plays ``expert``'s action plus N(0, sigma²) noise and keeps (observation, clean action).
 
@@ -36,11 +79,8 @@ class NoisyExpert:
     """
 
     def __init__(self, expert, sigma: float, name: str = "dart"):
-        sigma = float(sigma)
-        if not np.isfinite(sigma) or not 0.0 <= sigma <= 1.0:
-            raise ValueError(f"sigma={sigma!r} is out of range; allowed [0, 1] (normalized action units)")
-        self.expert, self.sigma, self.name = expert, sigma, name
-        self.rng = np.random.default_rng(NOISE_STREAM)
+        self.expert, self.sigma, self.name = expert, check_sigma(sigma), name
+        self.rng = noise_rng(0)
         self.obs: list[np.ndarray] = []
         self.labels: list[np.ndarray] = []
         self.executed: list[np.ndarray] = []
@@ -51,15 +91,14 @@ class NoisyExpert:
             self.expert.reset()
 
     def seed_episode(self, episode_seed: int) -> None:
-        self.rng = np.random.default_rng([int(episode_seed), NOISE_STREAM])
+        self.rng = noise_rng(episode_seed)
         if hasattr(self.expert, "seed_episode"):
             self.expert.seed_episode(episode_seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.expert.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         clean = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
-        noisy = clean if self.sigma == 0.0 else clean + self.sigma * self.rng.standard_normal(clean.shape)
-        noisy = np.clip(noisy, -1.0, 1.0).astype(np.float32)
+        noisy = add_noise(clean, self.sigma, self.rng)
         self.obs.append(np.array(obs, dtype=np.float32))
         self.labels.append(clean)
         self.executed.append(noisy)
@@ -144,7 +183,7 @@ def collect(
         raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers={workers!r} must be an integer >= 1")
-    NoisyExpert(None, sigma)  # checks sigma before any process starts
+    check_sigma(sigma)  # before any process starts
     t0 = time.perf_counter()
     seeds = np.arange(seed, seed + episodes)
     workers = min(workers, episodes)
@@ -173,4 +212,4 @@ def collect(
     )
 
 
-__all__ = ["Demos", "NoisyExpert", "collect"]
+__all__ = ["ActionNoise", "Demos", "NoisyExpert", "add_noise", "check_sigma", "collect", "noise_rng"]
