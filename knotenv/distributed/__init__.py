@@ -1,7 +1,8 @@
 """Running knotenv on a Ray cluster: distributed evaluation, SB3 rollouts in Ray actors, Tune sweeps.
 
-Ray is an optional dependency (``pip install -e ".[ray]"``); nothing here is imported by the
-serial code paths. See ``docs/explanation/scaling.md``.
+Ray is an optional dependency (``pip install -e ".[ray]"``): these modules import it only when a Ray path
+runs, so the command-line tools can name them without it. An address with no cluster behind it ends in
+:class:`NoRayCluster`, whose one-line message the tools print. See ``docs/explanation/scaling.md``.
 """
 
 from __future__ import annotations
