@@ -18,7 +18,7 @@ from knotenv.envs.curriculum import ReverseCurriculum
 from knotenv.envs.demo_start import load_bank
 from knotenv.learning import ladder
 from knotenv.learning import reverse_curriculum as rc
-from knotenv.learning.curriculum_log import curriculum_row
+from knotenv.learning.curriculum_log import curriculum_row, rolling_success
 
 ROOT = Path(__file__).resolve().parents[1]
 RC_CONFIG = ROOT / "configs" / "ppo_reverse_curriculum.yaml"
@@ -109,6 +109,13 @@ def test_the_shared_schedule_moves_a_start_back_on_success_from_either_sub_env(r
             assert _play_demo_actions(w, bank)
     assert all(w.start == first for w in alone)
     venv.close()
+
+
+def test_the_plotted_success_rate_covers_the_last_episodes_not_the_last_row():
+    rows = [{"success_rate_recent_episodes": r, "recent_episodes": n} for r, n in ((1.0, 10), (0.0, 40), (0.5, 20))]
+    rows.append({"success_rate_recent_episodes": None, "recent_episodes": 0})  # a row logged with no episode ended
+    assert rolling_success(rows, episodes=50) == [1.0, 10 / 50, 10 / 60, 10 / 60]
+    assert rolling_success(rows, episodes=1) == [1.0, 0.0, 0.5, 0.5]
 
 
 def test_bad_reverse_curriculum_configs_are_refused():

@@ -10,6 +10,8 @@ import numpy as np
 from knotenv.atomic import atomic_write, write_json_atomic
 from knotenv.envs.curriculum import ReverseCurriculum
 
+ROLLING_EPISODES = 50  # training episodes the plotted success rate is taken over
+
 
 def schedule_state(w: ReverseCurriculum) -> dict:
     """The shared schedule as JSON (for a resume): each demo's start, episodes and recent results."""
@@ -44,7 +46,23 @@ def curriculum_row(w: ReverseCurriculum, timesteps: int, recent: list[bool]) -> 
     }
 
 
+def rolling_success(rows: list[dict], episodes: int = ROLLING_EPISODES) -> list[float | None]:
+    """Per row, the success rate of the training episodes over the last rows that hold ``episodes`` of them."""
+    out = []
+    for i in range(len(rows)):
+        wins = n = 0.0
+        for r in rows[i::-1]:
+            k = r["recent_episodes"]
+            if k:
+                wins, n = wins + r["success_rate_recent_episodes"] * k, n + k
+            if n >= episodes:
+                break
+        out.append(wins / n if n else None)
+    return out
+
+
 def plot_curriculum(rows: list[dict], png: Path, title: str) -> Path | None:
+    """Progress, mean start and the rolling success rate from the current starts against env steps."""
     if not rows:
         return None
     import matplotlib
@@ -55,10 +73,9 @@ def plot_curriculum(rows: list[dict], png: Path, title: str) -> Path | None:
     t = [r["timesteps"] for r in rows]
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
     ax.plot(t, [100 * r["progress"] for r in rows], "-", color="C0", label="curriculum progress (% of the way back)")
-    sr = [
-        np.nan if r["success_rate_recent_episodes"] is None else 100 * r["success_rate_recent_episodes"] for r in rows
-    ]
-    ax.plot(t, sr, ".-", color="C1", alpha=0.7, label="success from the current starts (%)")
+    sr = [np.nan if x is None else 100 * x for x in rolling_success(rows)]
+    label = f"success from the current starts (%, last {ROLLING_EPISODES} episodes)"
+    ax.plot(t, sr, ".-", color="C1", alpha=0.7, label=label)
     ax.set_xlabel("env steps")
     ax.set_ylabel("%")
     ax.set_ylim(-5, 105)
@@ -112,6 +129,7 @@ __all__ = [
     "curriculum_row",
     "log_callback",
     "plot_curriculum",
+    "rolling_success",
     "restore_schedule",
     "schedule_state",
     "write_curriculum",
