@@ -47,9 +47,9 @@ final_eval:
   fidelity: fast
 env:
   action:
-    # delta, chosen by a probe (docs/results/rl_reverse_curriculum_L1.json, action_mode_probe): an untrained
-    # PPO policy from 5/20/50/100 steps before the demo's end verified 8/8, 7/8, 3/8, 2/8 knots in delta mode
-    # and 5/8, 4/8, 1/8, 0/8 in absolute mode (its mean action commands the middle of every range)
+    # delta: a zero action holds the drives where the demo state left them, while an untrained policy's mean
+    # absolute action commands the middle of every range; from every distance to the demo's end the untrained
+    # policy verified more knots in delta mode (docs/results/rl_reverse_curriculum_L1.json, action_mode_probe)
     mode: delta
   task:
     learning_obs: true
