@@ -33,6 +33,7 @@ DENT_RADIUS = 0.6e-3  # m: half the height of a dent's pressing edge (thicker th
 DENT_DEPTH = 4e-3  # m: half a dent's depth along y: it spans the shed, so the weft cannot roll out from under it
 DENT_MASS = 2e-3  # kg: a dent with its share of the comb (a crutch: light, so it follows its servo)
 DENT_KP_TRAVEL = 0.5e-3  # m: a dent's servo error at which its force saturates (sets its kp)
+WEFT_RGBA = (0.3, 0.5, 0.85, 1.0)  # the next weft, drawn blue so it stands out from the cream warps
 WEFT_AFFINITY = YARN | WARP | FELL | KNOT | SLEY  # the weft touches the pile, the warps, the fell and the dents
 
 
@@ -91,14 +92,14 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
             fromto=[0, 0, 0, seg, 0, 0],
             size=[wc.radius, 0, 0],
             mass=mass,
-            rgba=RGBA["weft"],
+            rgba=WEFT_RGBA,
             condim=3,
             margin=wc.contact_margin,
         )
         collision(g, WEFT, WEFT_AFFINITY)  # (contact parameters are set on colliding geoms; then :func:`park`)
     parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)
     carrier = spec.worldbody.add_body(name="carrier", pos=[-0.5 * width, 0.0, z], mocap=True)
-    g = carrier.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.6e-3, 0, 0], rgba=RGBA["mech"])
+    g = carrier.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.6e-3, 0, 0], rgba=RGBA["mech"], group=3)
     collision(g, 0, 0)
     eq = spec.add_equality(name="carry", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_BODY)
     eq.name1, eq.name2 = f"w{n - 1}", "carrier"
@@ -117,6 +118,7 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
             size=[half, DENT_DEPTH, DENT_RADIUS],
             mass=DENT_MASS,
             rgba=RGBA["mech"],
+            group=3,  # (hidden in pictures: parked above the knot, the comb would hide it from the top camera)
         )
         collision(g, SLEY, 0)
         act = spec.add_actuator(name=f"dent{j}", target=f"dent{j}_z", trntype=mujoco.mjtTrn.mjTRN_JOINT)
