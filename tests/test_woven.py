@@ -153,3 +153,28 @@ def test_the_weft_spans_the_window_beyond_its_outer_warps():
     s = Simulator(c)
     length = np.linalg.norm(np.diff(s.weft.points(s.data), axis=0), axis=1).sum() + 2.5e-3
     assert length > window_width(c)
+
+
+def test_the_loom_beats_with_the_knot_envs_beat_up_force():
+    """One field, both envs: the loom cycle's sley press gets weft.beat_force_per_width times its patch width."""
+    import gymnasium as gym
+
+    import knotenv  # noqa: F401  (registers the env ids)
+
+    env = gym.make(
+        "knotenv/LoomCycle-v0",
+        knot_env_id="knotenv/AsymmetricKnot-v0",
+        rows=1,
+        knots=2,
+        fidelity="fast",
+        config={"weft.beat_force_per_width": 100.0},
+    )
+    try:
+        geo = env.unwrapped.mech.geo
+        assert geo.beat_force == pytest.approx(100.0 * geo.n_warps * geo.pitch)
+        m = env.unwrapped.mech.model
+        press = m.actuator("sley/press").id
+        assert m.actuator_forcerange[press, 1] == pytest.approx(geo.beat_force)
+        assert env.unwrapped.knot_task.hold_test == "woven"  # its knots are judged by the same woven test
+    finally:
+        env.close()
