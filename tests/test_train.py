@@ -407,3 +407,26 @@ def test_periodic_evaluation_shares_its_episodes_over_eval_n_envs(tmp_path, monk
     assert played == [3, 3]  # both evaluations (at 0 and 64 steps) played in the eval workers
     with np.load(tmp_path / "run" / "eval" / "evaluations.npz") as d:
         assert list(d["timesteps"]) == [0, 64] and d["successes"].shape == (2, 3)
+
+
+def test_residual_scale_is_annealed_from_scale_start(tmp_path):
+    """residual.scale_start=0: the sub-envs' scale moves linearly to residual.scale over residual.anneal_steps,
+    and policy_meta.json records the scale the policy was last trained with (the harness rebuilds it so)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from knotenv.envs.wrappers import ResidualAction
+    from knotenv.policies.loading import load_policy
+    from knotenv.training.callbacks import ResidualScaleSchedule
+
+    sched = ResidualScaleSchedule(0.0, 0.1, 100)
+    assert [sched.scale_at(t) for t in (0, 50, 100, 200)] == pytest.approx([0.0, 0.05, 0.1, 0.1])
+    env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config={"task.time_limit": 0.5})
+    venv = DummyVecEnv([lambda: ResidualAction(env, load_policy("scripted-symmetric", env), 0.2)])
+    venv.env_method("set_scale", 0.03)
+    assert venv.get_attr("scale") == [0.03]
+    with pytest.raises(ValueError, match="scale"):
+        venv.env_method("set_scale", float("nan"))
+    over = {"residual.scale_start": 0.0, "residual.scale": 0.1, "residual.anneal_steps": 128}
+    _train(tmp_path, "ppo_residual.yaml", **over)  # 64 steps: half way
+    run = next(tmp_path.iterdir())
+    assert json.loads((run / "policy_meta.json").read_text())["residual"]["scale"] == pytest.approx(0.05)

@@ -59,6 +59,13 @@ class ResidualAction(gym.Wrapper):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape, np.float32)
         self._last_obs: np.ndarray | None = None
 
+    def set_scale(self, scale: float) -> None:
+        """Change the largest correction (a schedule anneals it during training: knotenv.training.callbacks)."""
+        scale = float(scale)
+        if not np.isfinite(scale) or not 0.0 <= scale <= 2.0:
+            raise ValueError(f"scale={scale!r} is out of range; allowed [0, 2]")
+        self.scale = scale
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         reset = getattr(self.base_policy, "reset", None)

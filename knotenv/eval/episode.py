@@ -56,6 +56,7 @@ class Episode:
             "failure_reason": None if self.success else info.get("failure_reason", "unknown"),
             "return": self.total_reward,
             "steps": self.steps,
+            "stage": None if info.get("stage") is None else int(info["stage"]),  # the ladder stage reached
         }
 
 

@@ -147,6 +147,37 @@ class SuccessEvalCallback(EvalCallback):
             print(f"best so far: {100 * success:.0f} % at {self.num_timesteps} steps -> {self.best_dir}")
 
 
+class ResidualScaleSchedule(BaseCallback):
+    """Moves the residual scale of every training sub-env linearly from ``start`` to ``end`` over ``steps``.
+
+    Set at each rollout's start (the scale holds for a whole rollout). The sub-envs' ``ResidualAction`` is
+    reached through ``env_method``, which SB3 resolves through the wrappers (``get_wrapper_attr``).
+    """
+
+    def __init__(self, start: float, end: float, steps: int, verbose: int = 0):
+        super().__init__(verbose)
+        self.start, self.end, self.steps = float(start), float(end), int(steps)
+
+    def scale_at(self, t: int) -> float:
+        if self.steps <= 0 or t >= self.steps:
+            return self.end
+        return self.start + (self.end - self.start) * t / self.steps
+
+    def _apply(self) -> None:
+        scale = self.scale_at(self.model.num_timesteps)
+        self.model.get_env().env_method("set_scale", scale)
+        self.logger.record("train/residual_scale", scale)
+
+    def _on_training_start(self) -> None:
+        self._apply()
+
+    def _on_rollout_start(self) -> None:
+        self._apply()
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class ValueWarmup(BaseCallback):
     """The first ``rollouts`` rollouts' updates train only the value function: the actor's weights are frozen.
 

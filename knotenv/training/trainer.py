@@ -21,6 +21,7 @@ from knotenv.training.baseline_job import BaselineJob
 from knotenv.training.callbacks import (
     BEST_DIR,
     AtomicCheckpointCallback,
+    ResidualScaleSchedule,
     SuccessEvalCallback,
     ThroughputCallback,
     ValueWarmup,
@@ -95,7 +96,11 @@ def build_model(cfg: TrainConfig, venv, tb_dir: str | None):
 def policy_meta(cfg: TrainConfig, model) -> dict[str, Any]:
     """``policy_meta.json``: what ``policies.loading.load_policy`` needs to rebuild the policy."""
     t = cfg.train
-    residual = {"base": cfg.residual.base, "scale": cfg.residual.scale} if t.mode == "residual" else None
+    r = cfg.residual
+    scale = r.scale
+    if r.scale_start >= 0 and model is not None:  # an annealed scale: the one the policy was last trained with
+        scale = ResidualScaleSchedule(r.scale_start, r.scale, r.anneal_steps).scale_at(model.num_timesteps)
+    residual = {"base": r.base, "scale": scale} if t.mode == "residual" else None
     return {
         "residual": residual,
         "algo": t.algo,
@@ -292,6 +297,9 @@ def train_model(cfg: TrainConfig, run: Path, *, resume: bool = False, command: s
                 keep_best=cfg.eval.keep_best,
             )
         )
+    r = cfg.residual
+    if t.mode == "residual" and r.scale_start >= 0:
+        callbacks.append(ResidualScaleSchedule(r.scale_start, r.scale, r.anneal_steps, verbose=t.verbose))
     if t.algo == "ppo" and cfg.ppo.value_warmup_rollouts > 0:
         callbacks.append(ValueWarmup(cfg.ppo.value_warmup_rollouts, verbose=t.verbose))
     meter = ThroughputCallback()

@@ -1,0 +1,76 @@
+"""The learning benchmark end to end on the smoke budget (every row trains and is evaluated; tiny)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from knotenv.benchmark.__main__ import main as bench_main
+from knotenv.benchmark.table import aggregate, iqm_interval
+
+ROWS = ["scripted", "bc-clean-1", "bc-clean-2", "bc-dart-1", "bc-dart-2", "residual-ppo"]
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    work = tmp_path_factory.mktemp("bench")
+    assert bench_main(["--suite", "symmetric", "--budget", "smoke", "--work", str(work)]) == 0
+    return work
+
+
+def test_smoke_budget_trains_and_evaluates_every_row(smoke):
+    report = json.loads((smoke / "benchmark_symmetric_smoke.json").read_text())
+    assert [r["row"] for r in report["table"]] == ROWS
+    assert report["machine"]["git"]["commit"] and "--budget smoke" in report["command"]
+    for r in report["table"]:
+        seeds = 1 if r["row"] == "scripted" else 3
+        assert len(r["seeds"]) == seeds and r["episodes"] == 2 * seeds
+        assert 0.0 <= r["ci95"][0] <= r["success_rate"] <= r["ci95"][1] <= 1.0
+        assert ("iqm" in r) == (seeds >= 3)
+        assert r["stage_mean"] is not None
+    by = {r["row"]: r for r in report["table"]}
+    assert by["bc-dart-2"]["env_steps"] == 2 * by["bc-dart-1"]["env_steps"]  # 2 demos of 50 steps, then 1
+    assert by["residual-ppo"]["env_steps"] == 64
+    md = (smoke / "benchmark_symmetric_smoke.md").read_text()
+    assert all(f"| {name} |" in md for name in ROWS)
+
+
+def test_resume_keeps_the_results_and_a_fresh_run_is_refused(smoke, capsys):
+    files = sorted((smoke / "results").glob("*.json"))
+    stamps = [f.stat().st_mtime_ns for f in files]
+    assert bench_main(["--budget", "smoke", "--work", str(smoke), "--resume"]) == 0
+    assert [f.stat().st_mtime_ns for f in files] == stamps  # nothing trained or evaluated again
+    assert bench_main(["--budget", "smoke", "--work", str(smoke)]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_table_rebuilt_from_results(smoke, tmp_path):
+    before = json.loads((smoke / "benchmark_symmetric_smoke.json").read_text())["table"]
+    assert bench_main(["--budget", "smoke", "--work", str(smoke), "--out", str(smoke), "--from-results"]) == 0
+    assert json.loads((smoke / "benchmark_symmetric_smoke.json").read_text())["table"] == before
+    assert bench_main(["--budget", "smoke", "--out", str(tmp_path), "--from-results"]) == 2
+
+
+@pytest.mark.parametrize("argv, words", [(["--budget", "huge"], "budget"), (["--suite", "bowline"], "suite")])
+def test_bad_arguments_are_refused(argv, words, capsys, tmp_path):
+    assert bench_main([*argv, "--work", str(tmp_path)]) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_iqm_and_pooled_wilson_interval():
+    point, lo, hi = iqm_interval([0.0, 0.5, 0.6, 1.0])
+    assert point == pytest.approx(0.55)  # the middle half's mean
+    assert lo <= point <= hi
+    assert iqm_interval([0.7, 0.7, 0.7]) == (pytest.approx(0.7), pytest.approx(0.7), pytest.approx(0.7))
+
+    def run(seed, wins, n=10):
+        eps = [{"success": i < wins, "stage": 6 if i < wins else 2, "knot_time": 2.0} for i in range(n)]
+        return {"seed": seed, "env_steps": 100, "figures": {"success_rate": wins / n, "per_episode": eps}}
+
+    row = aggregate("x", [run(0, 9), run(1, 10), run(2, 5)])
+    assert (row["successes"], row["episodes"]) == (24, 30)
+    assert row["ci95"][0] == pytest.approx(0.6271, abs=1e-3) and row["ci95"][1] == pytest.approx(0.9051, abs=1e-3)
+    assert row["stage_mean"] == pytest.approx((24 * 6 + 6 * 2) / 30)
+    assert not np.isnan(row["iqm"])
