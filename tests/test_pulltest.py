@@ -157,16 +157,12 @@ def test_a_posed_persian_knot_is_asymmetric_and_holds_the_pile_side_pull():
     assert res.holds or "+z" in res.reason, res.reason
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #11 open: no posed Persian knot tried holds the +z pull (tail 0 under the collar, the right "
-    "end's U at heights 0.5-3.5 mm, wrap 1.0-1.2 mm, mu up to 2.0, pull 0.02-0.2 N): the right end's half turn "
-    "has no yarn over it, so +z lifts it up the right warp as a helix and the collar pivots off the left tail",
-)
-def test_a_posed_persian_knot_holds_both_pulls():
+def test_a_posed_persian_knot_fails_the_bare_z_pull():
+    """Bare, nothing lies over the Persian knot's open side: +z lifts the right end's half turn up the right warp
+    and the collar follows. What holds it in a carpet is the next weft (the woven test, tests/test_woven.py)."""
     res = _pull(_settled_persian())
     assert res.class_before == "asymmetric"
-    assert res.holds, res.reason
+    assert not res.holds and "+z" in res.reason, res.reason
 
 
 def test_the_pull_stepped_in_blocks_is_the_pull_frame_by_frame():
