@@ -122,8 +122,7 @@ class ResidualSection:
         -1.0,
         1.0,
         "the scale at step 0, moved linearly to residual.scale over residual.anneal_steps; -1 = residual.scale "
-        "throughout. A residual that explores at full scale from the start breaks the base's knot (issue 41: "
-        "7/10 after training, periodic evaluations 100 % -> 25 %), so start near 0",
+        "throughout. A residual that explores at full scale from the start breaks the base's knot, so start near 0",
     )
     anneal_steps: int = F(0, 0, BIG, "env steps over which the scale moves from scale_start to scale")
 
