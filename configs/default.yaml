@@ -1,6 +1,7 @@
 # The README's main job: a policy that ties the symmetric knot without the script at run time, sized for
 # <= 10 min on 2 CPU cores. It collects 100 scripted demos with DART noise (the executed action is the
-# script's plus N(0, 0.02^2), the label the script's own), clones them into a 256-256 ReLU PPO policy
+# script's plus N(0, 0.02^2), the label the script's own) at standard fidelity (a clone of fast-fidelity demos
+# tied 19/20 at fast but 0/20 at standard: it does not transfer), clones them into a 256-256 ReLU PPO policy
 # (knotenv/learning/bc.py), then fine-tunes the clone with PPO: the exploration std starts at the demos'
 # noise, the first rollouts train only the value function, the step size is small, and model.zip is the
 # policy of the best periodic evaluation (the clone itself unless the fine-tune beats it). The final
@@ -14,8 +15,8 @@ train:
   mode: full            # the policy controls every actuator: no script at run time
   env_id: knotenv/SymmetricKnot-v0
   randomize: 1
-  fidelity: fast
-  total_timesteps: 24576  # 12 rollouts of 2048 steps: 3 value-only, 9 fine-tuning the actor
+  fidelity: standard    # of the demos, the fine-tune and its evaluations
+  total_timesteps: 12288  # 6 rollouts of 2048 steps: 2 value-only, 4 fine-tuning the actor
   n_envs: 2
   vec_env: subproc      # one process per sub-env, so the two sub-envs step on both cores at once
   rollout: async        # each sub-env plays its whole rollout column in its worker (knotenv/training/async_rollout.py):
@@ -27,7 +28,7 @@ bc:
   workers: 2
   epochs: 200
   learning_rate: 1.0e-3
-  batch_size: 512
+  batch_size: 256
 normalize:
   obs: true             # by the demos' statistics, frozen during the fine-tune
   reward: false
@@ -43,15 +44,15 @@ ppo:
   log_std_init: -3.9    # std 0.02: the demos' own noise, the states the clone has seen
   net_arch: [256, 256]
   activation: relu
-  value_warmup_rollouts: 3
+  value_warmup_rollouts: 2
 eval:
-  freq: 8192
+  freq: 4096
   episodes: 8
   n_envs: 2             # two processes: the training sub-envs idle while it runs
-  fidelity: fast
+  fidelity: standard
   keep_best: true       # model.zip: the best periodic evaluation's policy (step 0 = the clone)
 checkpoint:
-  freq: 8192
+  freq: 4096
 final_eval:
   episodes: 40
   fidelity: standard

@@ -74,3 +74,21 @@ def test_iqm_and_pooled_wilson_interval():
     assert row["ci95"][0] == pytest.approx(0.6271, abs=1e-3) and row["ci95"][1] == pytest.approx(0.9051, abs=1e-3)
     assert row["stage_mean"] == pytest.approx((24 * 6 + 6 * 2) / 30)
     assert not np.isnan(row["iqm"])
+
+
+def test_budget_overrides_name_their_own_results():
+    import argparse
+
+    from knotenv.benchmark import budgets
+    from knotenv.benchmark.__main__ import with_overrides
+
+    ns = argparse.Namespace(randomize=2, demos="10,100", seeds=1, eval_episodes=None)
+    b, tag = with_overrides(budgets.get("full"), ns)
+    assert (b.randomize, b.bc_demos, b.seeds, b.eval_episodes) == (2, (10, 100), (0,), 200)
+    assert tag == "_L2_demos10-100_seeds1"
+    assert with_overrides(
+        budgets.get("full"), argparse.Namespace(randomize=None, demos=None, seeds=None, eval_episodes=None)
+    ) == (budgets.get("full"), "")
+    for bad in ({"demos": "ten"}, {"demos": "0"}, {"seeds": 0}, {"randomize": 7}):
+        with pytest.raises(ValueError):
+            with_overrides(budgets.get("full"), argparse.Namespace(**{**vars(ns), **bad}))

@@ -13,6 +13,7 @@ the machine) and ``.md`` under ``--out`` (default docs/results for ``full``, the
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import shlex
 import sys
@@ -34,6 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--work", help="work folder (default runs/benchmark/<suite>-<budget>)")
     p.add_argument("--out", help="where the table goes (default docs/results for full, the work folder for smoke)")
     p.add_argument("--rows", help="comma-separated row names to run (default all)")
+    p.add_argument("--randomize", type=int, help="override the budget's randomization level")
+    p.add_argument("--demos", help="override the budget's demo counts, e.g. 100 or 10,100")
+    p.add_argument("--seeds", type=int, help="override the budget's number of training seeds (0, 1, ...)")
+    p.add_argument("--eval-episodes", type=int, help="override the budget's evaluation episodes per policy")
     p.add_argument("--resume", action="store_true", help="keep the row-seed results already in --work")
     p.add_argument("--from-results", action="store_true", help="rebuild the table from the stored JSON only")
     return p
@@ -78,15 +83,41 @@ def build_table(suite: str, budget: budgets.Budget, runs: list[dict], out_dir: P
     return agg + table.external_rows(out_dir)
 
 
+def with_overrides(budget: budgets.Budget, args) -> tuple[budgets.Budget, str]:
+    """The budget with the command line's overrides, and a name suffix that tells such a run apart."""
+    over, tag = {}, ""
+    if args.randomize is not None:
+        if args.randomize not in (0, 1, 2, 3):
+            raise ValueError(f"--randomize {args.randomize} is not allowed; choose 0, 1, 2 or 3")
+        over["randomize"], tag = args.randomize, f"{tag}_L{args.randomize}"
+    if args.demos:
+        try:
+            demos = tuple(int(x) for x in args.demos.split(","))
+        except ValueError:
+            raise ValueError(f"--demos {args.demos!r}: give counts like 100 or 10,100") from None
+        if min(demos) < 1:
+            raise ValueError(f"--demos {args.demos!r}: counts must be >= 1")
+        over["bc_demos"], tag = demos, f"{tag}_demos{'-'.join(map(str, demos))}"
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise ValueError(f"--seeds {args.seeds} must be >= 1")
+        over["seeds"], tag = tuple(range(args.seeds)), f"{tag}_seeds{args.seeds}"
+    if args.eval_episodes is not None:
+        if args.eval_episodes < 1:
+            raise ValueError(f"--eval-episodes {args.eval_episodes} must be >= 1")
+        over["eval_episodes"], tag = args.eval_episodes, f"{tag}_eval{args.eval_episodes}"
+    return dataclasses.replace(budget, **over), tag
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     try:
-        budget = budgets.get(args.budget)
+        budget, tag = with_overrides(budgets.get(args.budget), args)
         rows.suite_rows(args.suite, budget)  # the suite's name is checked before anything runs
-        work = Path(args.work) if args.work else ROOT / "runs" / "benchmark" / f"{args.suite}-{args.budget}"
+        work = Path(args.work) if args.work else ROOT / "runs" / "benchmark" / f"{args.suite}-{args.budget}{tag}"
         out_dir = Path(args.out) if args.out else (ROOT / "docs" / "results" if budget.name == "full" else work)
-        json_path = out_dir / f"benchmark_{args.suite}_{budget.name}.json"
+        json_path = out_dir / f"benchmark_{args.suite}_{budget.name}{tag}.json"
         if args.from_results:
             if not json_path.is_file():
                 raise ValueError(f"--from-results: {json_path} does not exist; run the benchmark first")
@@ -107,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     report["runs"] = runs
     git = report["machine"].get("git") or {}
     header = (
-        f"Benchmark `{args.suite}`, budget `{budget.name}`: level {budget.randomize}, {budget.fidelity} fidelity, "
+        f"Benchmark `{args.suite}`, budget `{budget.name}{tag}`: level {budget.randomize}, {budget.fidelity} fidelity, "
         f"{budget.eval_episodes} episodes per policy from the standard reset, seeds {budget.eval_seed}+; commit "
         f"{git.get('commit')}{' (uncommitted changes)' if git.get('dirty') else ''}. Command: `{report['command']}`"
     )
@@ -122,8 +153,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _settings(b: budgets.Budget) -> dict:
-    import dataclasses
-
     return dataclasses.asdict(b)
 
 

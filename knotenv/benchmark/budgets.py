@@ -58,9 +58,9 @@ BUDGETS = {
         seeds=(0, 1, 2),
         bc_demos=(10, 100, 1000),
         bc_sigma=0.02,
-        bc_epochs=100,
-        bc_batch_size=1024,
-        bc_learning_rate=2e-3,
+        bc_epochs=200,  # issue 41's probe: 256-256 ReLU, Adam 1e-3, 200 epochs of MSE
+        bc_batch_size=256,
+        bc_learning_rate=1e-3,
         residual_steps=80_000,
         residual_scale=0.05,
     ),
