@@ -29,7 +29,7 @@ ASYNC = {**TINY, "train.rollout": "async", "train.vec_env": "subproc", "eval.fre
 )
 def test_async_rollout_refuses_what_it_cannot_drive(over, words):
     with pytest.raises(ConfigError, match=words):
-        resolve(CONFIGS / "default.yaml", {**ASYNC, **over})
+        resolve(CONFIGS / "ppo_residual_async.yaml", {**ASYNC, **over})
 
 
 def test_async_rollout_refuses_sub_envs_that_cannot_collect():
@@ -90,7 +90,7 @@ def test_each_buffer_column_is_its_sub_envs_own_episode():
 
     steps = 70
     over = {**ASYNC, "ppo.n_steps": steps, "ppo.batch_size": steps, "normalize.reward": False, "train.seed": 11}
-    cfg = resolve(CONFIGS / "default.yaml", {**over, "train.total_timesteps": 4 * steps})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**over, "train.total_timesteps": 4 * steps})
     venv, _ = trainer._make_envs(cfg, seed=11)
     venv = trainer.normalize(venv, cfg, 0.995)
     model = trainer.build_model(cfg, venv, None)  # seeds the sub-envs train.seed + i
@@ -128,7 +128,7 @@ def test_async_training_is_seeded(tmp_path):
     from tests.test_train import probe_obs
 
     def train(seed, name):
-        cfg = resolve(CONFIGS / "default.yaml", {**ASYNC, "train.seed": seed, "train.total_timesteps": 128})
+        cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**ASYNC, "train.seed": seed, "train.total_timesteps": 128})
         model, _ = train_model(cfg, tmp_path / name)
         return model
 
@@ -149,7 +149,7 @@ def one_rollout(mode: str, extra: dict | None = None, n_steps: int = 120, quiet:
     over = {**ASYNC, "train.rollout": mode, "ppo.n_steps": n_steps, "ppo.batch_size": n_steps, **(extra or {})}
     if quiet:
         over["ppo.log_std_init"] = -10.0
-    cfg = resolve(CONFIGS / "default.yaml", {**over, "train.seed": 5})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**over, "train.seed": 5})
     venv, _ = trainer._make_envs(cfg, seed=5)
     venv = trainer.normalize(venv, cfg, 0.995)
     venv.training = False  # the same (initial) statistics in both modes
@@ -199,7 +199,7 @@ def test_evaluation_in_the_workers_matches_sb3s_evaluate_policy():
     from knotenv.training.callbacks import evaluate_in_workers
     from knotenv.training.envs import make_vec_env
 
-    cfg = resolve(CONFIGS / "default.yaml", {**ASYNC, "train.seed": 7})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**ASYNC, "train.seed": 7})
     out = []
     for play in ("sb3", "workers"):
         venv = make_vec_env(cfg, 2, "fast", 1, seed=7, vec_env="dummy", collector=True)

@@ -39,7 +39,7 @@ def kv(d: dict) -> list[str]:
 
 def test_ray_vec_env_gives_the_dummy_trajectories(ray_local):
     """3 envs in 2 actors (2 + 1) vs one DummyVecEnv: 250 steps of seeded random actions, 50-step episodes."""
-    cfg = resolve(CONFIGS / "default.yaml", {**TINY, "train.vec_env": "ray", "train.ray_envs_per_actor": 2})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**TINY, "train.vec_env": "ray", "train.ray_envs_per_actor": 2})
     dummy = make_vec_env(cfg, 3, "fast", 2, seed=11, vec_env="dummy")
     ray_env = make_vec_env(cfg, 3, "fast", 2, seed=11, vec_env="ray")
     try:
@@ -80,7 +80,13 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
     for vec in ("dummy", "ray"):
         runs[vec] = tmp_path / vec
         extra = {"train.vec_env": vec} | ({"train.ray_envs_per_actor": 1} if vec == "ray" else {})
-        argv = ["--config", str(CONFIGS / "default.yaml"), "--run-dir", str(runs[vec]), *kv({**TINY, **extra})]
+        argv = [
+            "--config",
+            str(CONFIGS / "ppo_residual_async.yaml"),
+            "--run-dir",
+            str(runs[vec]),
+            *kv({**TINY, **extra}),
+        ]
         assert script.main(argv) == 0
     from stable_baselines3 import PPO
 
@@ -137,11 +143,11 @@ def test_train_on_ray_learns_what_dummy_learns_and_resumes(ray_local, tmp_path):
 )
 def test_bad_ray_training_config_is_refused(over, words):
     with pytest.raises(ConfigError, match=words):
-        resolve(CONFIGS / "default.yaml", {"train.rollout": "lockstep", **over})
+        resolve(CONFIGS / "ppo_residual_async.yaml", {"train.rollout": "lockstep", **over})
 
 
 def test_final_eval_workers_take_the_ray_address():
-    cfg = resolve(CONFIGS / "default.yaml", {"final_eval.workers": 2, "train.ray_address": "auto"})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {"final_eval.workers": 2, "train.ray_address": "auto"})
     assert cfg.final_eval.workers == 2 and cfg.train.ray_address == "auto"
 
 
@@ -156,7 +162,7 @@ def test_bytes_per_step_are_the_obs_and_action_sizes():
 
 
 def test_more_actors_than_cluster_cpus_is_refused(ray_local):
-    cfg = resolve(CONFIGS / "default.yaml", {**TINY, "train.vec_env": "ray", "train.ray_envs_per_actor": 1})
+    cfg = resolve(CONFIGS / "ppo_residual_async.yaml", {**TINY, "train.vec_env": "ray", "train.ray_envs_per_actor": 1})
     with pytest.raises(ValueError, match="3 envs at 1 per actor .* do not fit the cluster's 2 CPUs"):
         make_vec_env(cfg, 3, "fast", 0, seed=0, vec_env="ray")
 

@@ -43,7 +43,12 @@ SEARCH = {
 
 def write(tmp_path, sweep=None, overrides=None, search=None) -> Path:
     data = {
-        "sweep": {"base": [str(ROOT / "configs" / "default.yaml")], "trials": 2, "max_concurrent": 2, **(sweep or {})},
+        "sweep": {
+            "base": [str(ROOT / "configs" / "ppo_residual_async.yaml")],
+            "trials": 2,
+            "max_concurrent": 2,
+            **(sweep or {}),
+        },
         "overrides": TINY if overrides is None else overrides,
         "search": SEARCH if search is None else search,
     }

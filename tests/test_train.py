@@ -22,6 +22,8 @@ CONFIGS = ROOT / "configs"
 # a few hundred steps: tiny rollouts and nets, fast fidelity, 0.5 s episodes (50 steps), 1 eval episode
 TINY = {
     "train.total_timesteps": 128,
+    "train.fidelity": "fast",  # the main job trains at standard fidelity; tests take the cheaper physics
+    "eval.fidelity": "fast",
     "train.n_envs": 2,
     "train.progress_bar": False,
     "train.verbose": 0,
@@ -71,7 +73,17 @@ def probe_obs(n: int = 3) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------------- config checks
 @pytest.mark.parametrize(
-    "name", ["default", "ppo_residual", "sac_residual", "ppo_full", "ppo_full_delta", "sac_full_delta", "fast"]
+    "name",
+    [
+        "default",
+        "ppo_residual_async",
+        "ppo_residual",
+        "sac_residual",
+        "ppo_full",
+        "ppo_full_delta",
+        "sac_full_delta",
+        "fast",
+    ],
 )
 def test_shipped_configs_resolve(name):
     cfg = resolve(CONFIGS / f"{name}.yaml")

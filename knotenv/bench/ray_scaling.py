@@ -7,7 +7,7 @@
    be the serial ones), ``--repeats`` times in turn. Ratios (medians over the rounds): Ray wall time
    over serial (end to end, and without the one-off actor start-up), episodes per hour of 2 workers
    over 1.
-2. Training: residual PPO (``configs/default.yaml``, 2 sub-envs, fast, randomize 2, no periodic or
+2. Training: residual PPO (``configs/ppo_residual_async.yaml``, 2 sub-envs, fast, randomize 2, no periodic or
    final eval) for ``--steps`` env steps with ``vec_env=dummy`` and ``vec_env=ray`` (1 env per actor), both in
    SB3's lockstep rollouts, and ``vec_env=ray`` with ``train.rollout=async`` (each actor plays its sub-env's
    rollout column, the main job's mode); ratios of SB3's env steps per wall second. Also raw stepping (random
@@ -119,7 +119,7 @@ def _cfg(vec: str, steps: int, envs_per_actor: int = 0, rollout: str = "lockstep
         over["train.ray_envs_per_actor"] = envs_per_actor or 1
     from pathlib import Path
 
-    return resolve(Path(__file__).resolve().parents[2] / "configs" / "default.yaml", over)
+    return resolve(Path(__file__).resolve().parents[2] / "configs" / "ppo_residual_async.yaml", over)
 
 
 def bench_train(steps: int, tmp: str) -> dict:
@@ -127,7 +127,7 @@ def bench_train(steps: int, tmp: str) -> dict:
 
     from knotenv.training.trainer import train_model
 
-    out: dict = {"steps": steps, "n_envs": 2, "config": "configs/default.yaml, randomize 2, fast"}
+    out: dict = {"steps": steps, "n_envs": 2, "config": "configs/ppo_residual_async.yaml, randomize 2, fast"}
     for vec, rollout in (("dummy", "lockstep"), ("ray", "lockstep"), ("ray", "async")):
         key = vec if rollout == "lockstep" else f"{vec}_{rollout}"
         load0 = _load()

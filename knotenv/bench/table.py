@@ -97,7 +97,7 @@ def print_tables(res: dict, console: Console | None = None):
 
     tr = res.get("training")
     if tr:
-        tt = Table(title=f"main-job training (configs/default.yaml, {tr['rollouts']} PPO rollout(s)), env steps/s")
+        tt = Table(title=f"training (configs/ppo_residual_async.yaml, {tr['rollouts']} PPO rollout(s)), env steps/s")
         cols = ("sub-envs", "vec env", "rollout", "env steps", "wall s", "env steps/s", "after 1st rollout")
         for c in (*cols, "CPU ms/step: learner", "sub-envs"):
             tt.add_column(c, justify="right")

@@ -1,6 +1,6 @@
 """Training throughput of the README's main job for :mod:`knotenv.bench` (issue #12).
 
-Trains the main job's own config (``configs/default.yaml``: residual PPO, fast fidelity, level 1,
+Trains the async residual PPO job (``configs/ppo_residual_async.yaml``: residual PPO, fast fidelity, level 1,
 SubprocVecEnv) for a few PPO rollouts with 1 and with 2 sub-envs (and with 2 in the other ``train.rollout``
 mode), in a throw-away run folder, with no
 evaluations and no checkpoints on the way, and reports what ``train.py`` writes into ``run.json``:
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from knotenv.config import ConfigError
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "default.yaml"
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "ppo_residual_async.yaml"
 
 
 def main_job_config(
