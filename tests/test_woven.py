@@ -178,3 +178,8 @@ def test_the_loom_beats_with_the_knot_envs_beat_up_force():
         assert env.unwrapped.knot_task.hold_test == "woven"  # its knots are judged by the same woven test
     finally:
         env.close()
+
+
+def test_the_woven_test_refuses_warps_it_cannot_swing():
+    with pytest.raises(ValueError, match="neighbour_model"):
+        Simulator(_cfg({"warp.neighbour_model": "static"}))

@@ -90,8 +90,6 @@ def place_weft(
     rig = sim.weft
     if rig is None:
         raise ValueError("the woven hold test needs a scene built with its weft (Simulator(..., with_weft=True))")
-    if np.any(sim.static_warps):
-        raise ValueError("the woven hold test moves every warp of the shed: it needs warp.neighbour_model='chain'")
     m, d, c = sim.model, sim.data, sim.cfg
     t0 = sim.time
     layer = shed_layers(sim, front_target)

@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import KnotEnvConfig
+from knotenv.sim import warps
 from knotenv.sim.common import FELL, KNOT, RGBA, SLEY, WARP, WEFT, YARN, collision
 
 PREFIX = "weft/"
@@ -132,8 +133,6 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
 
 def lock_link(cfg: KnotEnvConfig, k: int) -> int:
     """The link of warp ``k`` that the beaten weft lies against: the one holding the height of a seated knot's top."""
-    from knotenv.sim import warps  # (a sibling builder)
-
     n = warps.warp_segments(cfg.warp, k)
     z = cfg.fell.z_top + 0.5 * cfg.task.seated_height
     return min(n - 1, max(0, int((z - cfg.warp.z_bottom) / ((cfg.warp.z_top - cfg.warp.z_bottom) / n))))
@@ -167,6 +166,10 @@ class WeftRig:
     """Handles of the built weft, carrier, dents, warp pins and tensioners; the hold test moves them."""
 
     def __init__(self, model: mujoco.MjModel, cfg: KnotEnvConfig, n_warps: int, static: np.ndarray):
+        if np.any(static):
+            raise ValueError(
+                "the woven hold test swings every warp of the shed: warp.neighbour_model must be 'chain', not 'static'"
+            )
         m = model
         self.cfg = cfg
         nid = mujoco.mj_name2id
@@ -182,7 +185,6 @@ class WeftRig:
         self.dent_z0 = park_z(cfg) + cfg.weft.radius + DENT_RADIUS + PARK_CLEAR
         self.pins = [nid(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"loom/w{k}_pin") for k in range(n_warps)]
         self.tensioners = [nid(m, mujoco.mjtObj.mjOBJ_BODY, f"loom/w{k}_tensioner") for k in range(n_warps)]
-        self.static = static
         self.dofs = np.array(
             [d for b in self.bodies.tolist() for d in range(m.body_dofadr[b], m.body_dofadr[b] + m.body_dofnum[b])]
         )
