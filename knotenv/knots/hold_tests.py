@@ -12,20 +12,21 @@
   2. **Weft inserted**: the carrier draws the weft through the open shed at ``weft.insertion_height`` above the
      fell, left to right, at ``weft.carrier_speed``, under ``weft.tension``; then it lets go of the far end,
      which the weft's tension beyond the window keeps.
-  3. **Beat-up**: the sley's dents press the weft down onto the knot, each with the beat-up force of its stretch
-     of weft (``weft.beat_force_per_width`` × pitch): a smooth stroke over ``weft.beat_time`` to just above a
-     seated knot, then on at ``weft.beat_speed`` until each dent stops on its weft.
-  4. **Shed closes** while the dents still press: every warp swings back into the sheet's plane. The weft, behind
-     the front layer's warps and in front of the back layer's, now weaves between them in a zigzag its tension
-     keeps (the crimp of a woven weft), and its friction on the warps holds it. The dents press
-     ``weft.lock_time`` longer, then lift clear. (A shed that *changes* would cross the warps over the weft, which
-     needs a warp that bends within the weft's height above the fell; the scene's warp links are 10 mm or longer,
-     so the closed shed is the lock this scene can represent.)
-  5. The pulls.
+  3. **Shed closes**: every warp swings back into the sheet's plane; the weft, behind the front layer's warps and
+     in front of the back layer's, now weaves between them.
+  4. **Beat-up** on the closed shed: the sley's dents press the weft down onto the knot, each with the beat-up
+     force of its stretch of weft (``weft.beat_force_per_width`` × pitch): a smooth stroke over ``weft.beat_time``
+     to just above a seated knot, then on at ``weft.beat_speed`` until each dent stops on its weft.
+  5. **Lock**: the changed shed's grip. Each warp holds the weft's joint that lies on it where it is
+     (:meth:`knotenv.sim.weft.WeftRig.lock`); a shed that really changed would cross the warps over the weft
+     1–2 mm above the fell, where the scene's 10–30 mm warp links cannot bend, so this is its equivalent
+     constraint. The dents press ``weft.lock_time`` longer, then lift clear.
+  6. The pulls.
 
-The deepest overlap of the weft with the yarn over every frame of steps 2 and 3 is measured (``penetration`` in the
-result); the test fails if it exceeds the contact margin, the width of ``sim.contact_solimp`` over which the scene's
-contacts stiffen (0.1 mm): the weft never appears inside the yarn. ``locked_penetration`` counts step 4 too.
+The deepest overlap of the weft with the yarn over every frame of steps 2 to 5 is measured (``penetration`` in the
+result, per step in ``depths``); the test fails if it exceeds the contact margin, the width of
+``sim.contact_solimp`` over which the scene's contacts stiffen (0.1 mm): the weft never appears inside the yarn.
+``locked_penetration`` counts the dents' lift too.
 """
 
 from __future__ import annotations
@@ -49,10 +50,10 @@ SETTLE_TIME = 0.02  # s: the carrier waits, holding the weft's end, before it le
 
 @dataclasses.dataclass(frozen=True)
 class WeftPlacement:
-    """How the weft came to lie over the knot: the deepest weft–yarn overlap (m) over insertion and beat (the test
-    fails above the contact margin, ``sim.contact_solimp``'s width), the deepest one also counting the shed change
-    and the lift (the locked weft presses the knot, m), the weft's lowest centre height above the fell over the
-    knot's pair (m), the front layer's warps, and the sim time used (s)."""
+    """How the weft came to lie over the knot: the deepest weft–yarn overlap (m) over insertion, closing, beat and
+    lock (the test fails above the contact margin, ``sim.contact_solimp``'s width), the deepest one also counting
+    the dents' lift (m), the weft's lowest centre height above the fell over the knot's pair (m), the front layer's
+    warps, and the sim time used (s)."""
 
     penetration: float
     locked_penetration: float

@@ -3,8 +3,9 @@
 Built (``weft/`` prefix) only into a scene whose env runs the woven test (``task.hold_test``), so the bare scene is
 the same model as without it.
 
-* **Weft**: a tensioned cotton weft, ``weft.segments`` capsule links of ``weft.radius`` on hinge pairs, as long as
-  the window's fell (the loom's weft runs on beyond the window). Its first link has a free joint (the bobbin's end,
+* **Weft**: a tensioned cotton weft, ``weft.segments`` capsule links of ``weft.radius`` on hinge pairs, 1.5 times
+  as long as the window's fell (the loom's weft runs on beyond the window), with a contact shell of
+  ``weft.contact_margin``. Its first link has a free joint (the bobbin's end,
   pulled with ``weft.tension`` along −x); its last is held by the carrier through a connect equality, and once the
   carrier lets go, by the same tension along +x (the weft beyond the window's right edge). Gravity-compensated,
   like the yarn. It waits parked left of the window, at ``weft.insertion_height`` above the fell, with its contacts
@@ -15,6 +16,8 @@ the same model as without it.
   stretch of weft, ``weft.beat_force_per_width`` × the pitch. A row of knots shares a rigid comb's force evenly;
   the window has one knot, so independent dents give each stretch its share instead of loading the one knot with
   the window's whole force. The dents touch only the weft (they pass between the warps).
+* **Lock**: a connect equality between each weft joint and each window warp (``lock{i}_{k}``), off until the test
+  locks the beaten weft (:meth:`WeftRig.lock`).
 """
 
 from __future__ import annotations
