@@ -343,15 +343,8 @@ def add_pile_cutter(spec, lc: LoomConfig, g: Geometry, knots: int):
     _motor(spec, "cutter/blade", c.force)
 
 
-def build_loom(
-    lc: LoomConfig,
-    knots: int,
-    pitch: float,
-    tension: float,
-    palette_size: int,
-    beat_force_per_width: float = BEAT_FORCE_PER_WIDTH,
-) -> mujoco.MjSpec:
-    g = Geometry(lc, knots, pitch, beat_force_per_width)
+def build_loom(lc: LoomConfig, g: Geometry, tension: float, palette_size: int) -> mujoco.MjSpec:
+    """The loom's MjSpec over the patch ``g``: warps pulled with ``tension`` (N), ``palette_size`` colour tubes."""
     spec = mujoco.MjSpec()
     spec.modelname = "loom_mechanisms"
     spec.compiler.degree = False  # every angle here is in radians
@@ -381,6 +374,6 @@ def build_loom(
     add_weft_carrier(spec, lc, g, load)
     add_sley(spec, lc, g, load)
     add_arm_and_pile_prep(spec, lc, g, palette_size)
-    add_pile_cutter(spec, lc, g, knots)
+    add_pile_cutter(spec, lc, g, g.knots)
     spec.worldbody.add_camera(name="loom", pos=[0.05, -0.45, 0.25], xyaxes=[1, -0.1, 0, 0.05, 0.4, 0.9], fovy=40)
     return spec

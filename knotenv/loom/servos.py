@@ -45,7 +45,7 @@ class LoomServos:
         self.tension = tension
         self.palette_size = palette_size
         self.load_per_warp = vertical_load_per_warp(tension, lc.loom.working_angle)
-        self.spec = build_loom(lc, knots, pitch, tension, palette_size, beat_force_per_width)
+        self.spec = build_loom(lc, self.geo, tension, palette_size)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._make_servos()
