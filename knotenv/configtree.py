@@ -202,17 +202,18 @@ def overrides_from(config: str | Path | dict | None, what: str) -> dict[str, Any
     raise ConfigError(f"{what} must be a path or a dict, got {type(config).__name__}")
 
 
+def plain(value):
+    """``value`` with each tuple, also one inside a dict or a tuple, as a list (for YAML and JSON)."""
+    if isinstance(value, tuple):
+        return [plain(x) for x in value]
+    if isinstance(value, dict):
+        return {k: plain(x) for k, x in value.items()}
+    return value
+
+
 def to_dict(cfg) -> dict[str, Any]:
     """A dataclass tree as plain nested dicts and lists (for YAML/JSON)."""
-
-    def conv(v):
-        if isinstance(v, tuple):
-            return [conv(x) for x in v]
-        if isinstance(v, dict):
-            return {k: conv(x) for k, x in v.items()}
-        return v
-
-    return conv(dataclasses.asdict(cfg))
+    return plain(dataclasses.asdict(cfg))
 
 
 __all__ = [
@@ -226,5 +227,6 @@ __all__ = [
     "load_yaml",
     "overrides_from",
     "parse_kv",
+    "plain",
     "to_dict",
 ]

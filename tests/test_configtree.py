@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 import pytest
 
 from knotenv.config import make_config
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, plain, to_dict
 from knotenv.loom.config import make_loom_config
 from knotenv.training.config import resolve
 
@@ -65,3 +65,9 @@ def test_every_tree_uses_the_same_checker(make, key):
 def test_unknown_keys_name_the_section():
     with pytest.raises(ConfigError, match="unknown config key 'sec.nope'"):
         apply_overrides(_Tree(), {"sec.nope": 1})
+
+
+def test_to_dict_writes_tuples_as_lists_at_any_depth():
+    d = to_dict(_Tree())
+    assert d == {"sec": {"only_low": 1.0, "only_high": 3, "span_range": [0.0, 1.0], "gains": [1.0, 2.0], "mode": "a"}}
+    assert plain({"a": ((1, 2), 3), "b": {"c": (4,)}, "d": "x"}) == {"a": [[1, 2], 3], "b": {"c": [4]}, "d": "x"}
