@@ -4,10 +4,10 @@
 # curriculum.threshold of the last curriculum.window episodes from it verified (knotenv/envs/curriculum.py).
 # The final evaluation is the harness from the standard reset on held-out seeds 10000+.
 #   nice -n 10 python -m knotenv.learning.reverse_curriculum --config configs/ppo_reverse_curriculum.yaml \
-#     --run-dir runs/rc_L1
-#   (continue it: python -m knotenv.learning.reverse_curriculum --run-dir runs/rc_L1 --resume)
+#     --run-dir runs/rc_L1_staged
+#   (continue it: python -m knotenv.learning.reverse_curriculum --run-dir runs/rc_L1_staged --resume)
 # Evaluate a run's policy (delta actions and learning observations, as trained):
-#   python -m knotenv.cli.evaluate --policy runs/rc_L1/model.zip --config runs/rc_L1/env.yaml \
+#   python -m knotenv.cli.evaluate --policy runs/rc_L1_staged/model.zip --config runs/rc_L1_staged/env.yaml \
 #     --randomize 1 --fidelity fast --episodes 50 --seed 10000
 run:
   knot: symmetric
@@ -54,3 +54,7 @@ env:
   task:
     learning_obs: true
     w_action: 0.001  # as configs/ppo_full_delta.yaml: the default 0.01 outweighs progress in delta mode
+    # staged: a bonus for each ladder stage first reached (tight, seated) beyond the start state's. With dense the
+    # potential phi does not change between tails out and seated, and the start stalled 107 steps before the end
+    # (progress 0.51 at 170k steps); staged passed that point (docs/results/rl_reverse_curriculum_L1*.json)
+    reward_mode: staged
