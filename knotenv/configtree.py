@@ -4,6 +4,7 @@ A config tree is a dataclass of *sections*, each a dataclass of fields declared
 with :func:`F`, which records the allowed range or choices in the field's
 metadata. This module owns, once for all trees:
 
+* :func:`config_tree`: a tree's sections default to their own defaults;
 * :func:`check_tree` (and :func:`check_value`): refuse a bad value with
   :class:`ConfigError`, naming the field and its allowed range;
 * :func:`apply_overrides`: dotted-key overrides (``{"warp.pitch": 2e-3}``), with
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Callable
 from dataclasses import field
 from pathlib import Path
@@ -38,6 +40,24 @@ def F(default, lo=None, hi=None, doc: str = "", choices=None, check: Callable | 
     """
     meta = {"lo": lo, "hi": hi, "doc": doc, "choices": choices, "check": check}
     return field(default=default, metadata=meta)
+
+
+def config_tree(cls):
+    """Make ``cls`` a config tree: a dataclass whose fields are its sections.
+
+    A field annotated with a section's dataclass and given no default defaults to a fresh instance of
+    that section, so each tree names every section and its class once; a field with its own default (such
+    as ``env: dict = field(default_factory=dict)``) keeps it. A field with neither is refused at import.
+    """
+    hints = typing.get_type_hints(cls)
+    for name in cls.__dict__.get("__annotations__", {}):
+        if name in cls.__dict__:
+            continue
+        section = hints[name]
+        if not (isinstance(section, type) and dataclasses.is_dataclass(section)):
+            raise TypeError(f"{cls.__name__}.{name}: a config tree field needs a section dataclass or a default")
+        setattr(cls, name, field(default_factory=section))
+    return dataclasses.dataclass(cls)
 
 
 def _bounds(lo, hi) -> str:
@@ -223,6 +243,7 @@ __all__ = [
     "check_tree",
     "check_value",
     "coerce",
+    "config_tree",
     "flatten",
     "load_yaml",
     "overrides_from",

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 import pytest
 
 from knotenv.config import make_config
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, plain, to_dict
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, plain, to_dict
 from knotenv.loom.config import make_loom_config
 from knotenv.training.config import resolve
 
@@ -71,3 +71,20 @@ def test_to_dict_writes_tuples_as_lists_at_any_depth():
     d = to_dict(_Tree())
     assert d == {"sec": {"only_low": 1.0, "only_high": 3, "span_range": [0.0, 1.0], "gains": [1.0, 2.0], "mode": "a"}}
     assert plain({"a": ((1, 2), 3), "b": {"c": (4,)}, "d": "x"}) == {"a": [[1, 2], 3], "b": {"c": [4]}, "d": "x"}
+
+
+def test_config_tree_sections_default_to_their_own_defaults():
+    @config_tree
+    class Tree:
+        sec: _Sec
+        env: dict = field(default_factory=lambda: {"a": 1})
+
+    one, two = Tree(), Tree()
+    assert one.sec == _Sec() and one.sec is not two.sec
+    assert one.env == {"a": 1} and one.env is not two.env
+    assert Tree(sec=_Sec(only_low=2.0)).sec.only_low == 2.0
+    with pytest.raises(TypeError, match="Bad.n: a config tree field needs a section dataclass or a default"):
+
+        @config_tree
+        class Bad:
+            n: int

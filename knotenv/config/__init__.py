@@ -13,7 +13,6 @@ explains each, and docs/reference/configuration.md lists every field.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +27,7 @@ from knotenv.configtree import (
     F,
     apply_overrides,
     check_tree,
+    config_tree,
     flatten,
     load_yaml,
     overrides_from,
@@ -38,18 +38,20 @@ from knotenv.configtree import (
 FIDELITIES = ("standard", "fast")
 
 
-@dataclass
+@config_tree
 class KnotEnvConfig:
-    warp: WarpConfig = field(default_factory=WarpConfig)
-    yarn: YarnConfig = field(default_factory=YarnConfig)
-    fell: FellConfig = field(default_factory=FellConfig)
-    weaver: WeaverConfig = field(default_factory=WeaverConfig)
-    sim: SimConfig = field(default_factory=SimConfig)
-    task: TaskConfig = field(default_factory=TaskConfig)
-    action: ActionConfig = field(default_factory=ActionConfig)
-    weft: WeftConfig = field(default_factory=WeftConfig)
-    start: StartConfig = field(default_factory=StartConfig)
-    disturb: DisturbConfig = field(default_factory=DisturbConfig)
+    """The knot env's config tree: one section per part of the scene, the simulation and the task."""
+
+    warp: WarpConfig
+    yarn: YarnConfig
+    fell: FellConfig
+    weaver: WeaverConfig
+    sim: SimConfig
+    task: TaskConfig
+    action: ActionConfig
+    weft: WeftConfig
+    start: StartConfig
+    disturb: DisturbConfig
 
 
 # The "fast" fidelity, the one policies train on: the same knot, scene and task on a coarser, cheaper model. Its

@@ -17,10 +17,10 @@ loom and documented in ``docs/explanation/loom.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, overrides_from
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, overrides_from
 
 
 @dataclass
@@ -215,19 +215,21 @@ class FaultConfig:
     knife_retries: int = F(3, 0, 20, "cuts retried after a knife failure before the loom halts")
 
 
-@dataclass
+@config_tree
 class LoomConfig:
-    loom: LoomFrameConfig = field(default_factory=LoomFrameConfig)
-    heddle: HeddleConfig = field(default_factory=HeddleConfig)
-    weft: WeftConfig = field(default_factory=WeftConfig)
-    sley: SleyConfig = field(default_factory=SleyConfig)
-    pile: PilePrepConfig = field(default_factory=PilePrepConfig)
-    arm: ArmConfig = field(default_factory=ArmConfig)
-    cutter: CutterConfig = field(default_factory=CutterConfig)
-    pattern: PatternConfig = field(default_factory=PatternConfig)
-    reward: LoomRewardConfig = field(default_factory=LoomRewardConfig)
-    sim: LoomSimConfig = field(default_factory=LoomSimConfig)
-    faults: FaultConfig = field(default_factory=FaultConfig)
+    """The loom cycle's config tree: one section per mechanism, then the pattern, reward, model and faults."""
+
+    loom: LoomFrameConfig
+    heddle: HeddleConfig
+    weft: WeftConfig
+    sley: SleyConfig
+    pile: PilePrepConfig
+    arm: ArmConfig
+    cutter: CutterConfig
+    pattern: PatternConfig
+    reward: LoomRewardConfig
+    sim: LoomSimConfig
+    faults: FaultConfig
 
 
 def validate_loom(cfg: LoomConfig) -> LoomConfig:
