@@ -442,3 +442,15 @@ def test_residual_scale_is_annealed_from_scale_start(tmp_path):
     _train(tmp_path, "ppo_residual.yaml", **over)  # 64 steps: half way
     run = next(tmp_path.iterdir())
     assert json.loads((run / "policy_meta.json").read_text())["residual"]["scale"] == pytest.approx(0.05)
+
+
+def test_results_record_of_a_run(trained_run, tmp_path):
+    from knotenv.training.results import write_record
+
+    out = write_record(trained_run, tmp_path / "rec.json")
+    rec = json.loads(out.read_text())
+    assert set(rec["policies"]) == {"fine-tuned (model.zip)", "clone (bc/model.zip)", "scripted-symmetric"}
+    for fig in rec["policies"].values():
+        assert fig["episodes"] == 1 and len(fig["ci95"]) == 2
+    assert rec["demos"]["episodes"] == 2 and rec["kept"]["timesteps"] in (0, 64, 128)
+    assert rec["machine"]["git"]["commit"] and rec["command"].startswith("python train.py")
