@@ -63,8 +63,8 @@ class WeftConfig:
         1.0,
         1e5,
         "the sley's beat-up force per metre of weft, N/m: the one beat-up force of the knot env's woven test and "
-        "the loom cycle's sley press (the loom presses this times its width, warps x pitch: 333 N/m x 48 x "
-        "2.5 mm = 40 N)",
+        "the loom cycle's sley press, which presses this times its patch's width (warps x pitch). 333 N/m spreads "
+        "a 40 N press (a design assumption for a desktop loom, docs/explanation/loom.md) over 48 warps at 2.5 mm",
     )
     insertion_height: float = F(
         20e-3,
