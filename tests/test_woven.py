@@ -8,7 +8,14 @@ import pytest
 
 from knotenv.config import make_config
 from knotenv.knots import catalog
-from knotenv.knots.hold_tests import hold_test_plan, open_side, place_weft, run_hold_test, shed_layers
+from knotenv.knots.hold_tests import (
+    hold_test_plan,
+    open_side,
+    place_weft,
+    run_hold_test,
+    shed_layers,
+    shed_opening,
+)
 from knotenv.knots.pulltest import pull_test
 from knotenv.sim.simulator import Simulator
 from knotenv.sim.weft import dent_force, window_width
@@ -183,3 +190,26 @@ def test_the_loom_beats_with_the_knot_envs_beat_up_force():
 def test_the_woven_test_refuses_warps_it_cannot_swing():
     with pytest.raises(ValueError, match="neighbour_model"):
         Simulator(_cfg({"warp.neighbour_model": "static"}))
+
+
+def test_the_weft_tension_contact_shell_and_shed_angle_reach_the_scene():
+    c = _cfg({"weft.tension": 0.7, "weft.contact_margin": 0.05e-3, "weft.shed_half_angle": 6.0})
+    s = Simulator(c)
+    s.weft.tension(s.data, both=True)
+    assert s.data.xfrc_applied[list(s.weft.ends), 0] == pytest.approx([-0.7, 0.7])
+    assert np.allclose(s.model.geom_margin[s.weft.geoms], 0.05e-3)
+    assert shed_opening(s) == pytest.approx((c.warp.z_top - c.fell.z_top) * np.tan(np.radians(6.0)))
+    assert shed_opening(s) > shed_opening(Simulator(_cfg()))
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("weft.shed_time", 0.1), ("weft.carrier_speed", 0.25), ("weft.beat_time", 0.3), ("weft.lock_time", 0.2)],
+)
+def test_each_step_of_the_weaving_takes_its_configured_time(field, value):
+    def duration(extra):
+        c = _cfg({**extra}, persian_yarn=False)
+        return place_weft(_released(None, c), 1).duration
+
+    base = duration({})
+    assert duration({field: value}) > base + 0.04  # each variant lengthens its step by at least 40 ms
