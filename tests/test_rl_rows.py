@@ -140,6 +140,8 @@ def test_a_ladder_rung_trains_through_train_py_into_a_results_record(tmp_path):
     run = tmp_path / "rung"
     tiny = {
         "train.total_timesteps": 64,
+        "train.progress_bar": False,
+        "train.verbose": 0,
         "ppo.n_steps": 32,
         "ppo.batch_size": 32,
         "ppo.n_epochs": 2,
