@@ -339,6 +339,9 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
     knot = "asymmetric"
     spread_open = 0.5e-3  # a wide-open spreader pushes the right warp into the right tail's outer gap
     lower_to_knot = True
+    # a longer cinch than the symmetric knot's: fast, level 1, seeds 10000-10039, knots looser than task.max_gap
+    # 4/40 at 0.15 s, 1/40 at 0.3 s (the knot takes 0.15 s longer)
+    cinch_time = 0.3
 
     def plan(self) -> list[Phase]:
         w = self.cfg.weaver
