@@ -78,6 +78,10 @@ def results_record(run: str | Path, rung: str) -> dict:
         "learning_curve": learning_curve(run),
         "eval_command": ev.get("command"),
         "train_command": info.get("command"),
+        "segments": [
+            {k: seg.get(k) for k in ("command", "started_at_steps", "num_timesteps", "wall_s")}
+            for seg in info.get("segments", [])
+        ],
         "config": {k: v for k, v in cfg.items() if k != "env_resolved"},
         "machine": machine_info(),
     }
