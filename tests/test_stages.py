@@ -53,7 +53,7 @@ def test_the_presented_pile_reaches_no_stage():
 
 @pytest.mark.parametrize(
     "wraps, done",
-    [((0.8, 0.3), 1), ((0.3, 0.9), 1), ((0.8, 0.9), 2), ((0.7, 0.74), 0), ((-0.9, -0.9), 2), ((0.9, -0.9), 1)],
+    [((1.0, 0.3), 1), ((0.3, 1.05), 1), ((1.0, 1.05), 2), ((0.76, 0.75), 0), ((-1.0, -1.0), 2), ((1.0, -1.0), 1)],
 )
 def test_wraps_count_in_the_knots_sense(wraps, done):
     """Each wrapped warp counts once it winds >= WRAP_TURNS turns; the reversed reading (-, -) is the same knot,
@@ -64,13 +64,13 @@ def test_wraps_count_in_the_knots_sense(wraps, done):
 
 
 def test_the_persian_pass_needs_its_crossing_after_the_wrap():
-    assert stages.warps_done(ASYM, ("L-over→",), (0.8, -0.1)) == 1  # wrapped the left warp
-    assert stages.warps_done(ASYM, ("L-over→", "R-under→"), (0.8, -0.2)) == 2  # and passed behind the right
-    assert stages.warps_done(ASYM, ("L-over→", "R-over→"), (0.8, -0.2)) == 1  # in front of it: not the knot's pass
+    assert stages.warps_done(ASYM, ("L-over→",), (1.0, -0.1)) == 1  # wrapped the left warp
+    assert stages.warps_done(ASYM, ("L-over→", "R-under→"), (1.0, -0.2)) == 2  # and passed behind the right
+    assert stages.warps_done(ASYM, ("L-over→", "R-over→"), (1.0, -0.2)) == 1  # in front of it: not the knot's pass
     assert stages.warps_done(ASYM, ("L-over→", "R-under→"), (0.5, -0.2)) == 0  # the pass alone does not count
     # the mirror image wraps the right warp (clockwise) and passes behind the left
     mirror = [str(c) for c in mirror_word(parse_word(ASYM.words[0]))]
-    assert stages.warps_done(ASYM, mirror, (0.2, -0.9)) == 2
+    assert stages.warps_done(ASYM, mirror, (0.2, -1.0)) == 2
 
 
 @pytest.mark.parametrize("pose, spec", [(ghiordes, SYM), (persian, ASYM)])

@@ -18,8 +18,8 @@ for a mirrored knot). A wrapped warp is done when the yarn winds at least :data:
 the sense its crossings give (:func:`half_turn`); the crossing word itself shows the wrap only once the tails come
 out of the knot (it reads the yarn between the tails' exits), so the winding, its geometry, judges the first
 rungs. A passed warp is done when the observed word's crossings on it are exactly the knot's. The presented
-pile, an inverted U in front of the pair, winds about a quarter turn round each warp, so no warp is done at the
-start.
+pile, an inverted U in front of the pair, winds about a quarter turn round each warp, and carrying its legs back
+through the outer gaps about three quarters, so no warp is done before a finger carries its end round it.
 
 Pure: reads a knot state (any object with :class:`~knotenv.knots.state.KnotState`'s ``knot_class``, ``word``,
 ``wraps`` and ``height``) and a catalog entry; it imports only the catalog and the topology, so the config can
@@ -34,7 +34,8 @@ from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.topology import parse_word
 
-WRAP_TURNS = 0.75  # turns: a wrap (a full one is 1; the presented pile winds ~0.25, the scripted knots 0.85-1.05)
+WRAP_TURNS = 0.9  # turns: a wrap. The presented pile winds ~0.25, carrying the legs back through the outer gaps
+# ~0.75 (not yet a wrap), a finger carrying its end round the warp 1.04-1.26 (scripted, level 1)
 ORDINALS = ("first", "second")
 FINAL_STAGES = ("tails_out", "tight", "seated", "holds")
 HOLDS = "holds"  # the last stage of every knot: the verified knot (the env's success)
