@@ -125,28 +125,23 @@ def test_scripted_symmetric_knot_at_level_1_mostly_succeeds():
     assert wins >= 6
 
 
-def test_scripted_asymmetric_knot_at_level_1_fast_reaches_the_pull_as_a_persian_knot():
-    """What holds today (issue #11): the Persian plan ties an asymmetric knot that reaches the pull test and
-    survives the -y pull; the +z pull strips it (see the xfail below and tests/test_pulltest.py). At fast, level 1,
-    seeds 10000-10019, 18 of 20 reach the pull so (26 uniform segments: 20 of 20); on the graded fast yarn the
-    level-0 episode (seed 0) loses its class as the weaver moves clear, so the guard plays four level-1 seeds."""
+def test_scripted_asymmetric_knot_at_level_1_fast_is_verified_by_the_woven_test():
+    """The Persian plan ties an asymmetric knot that reaches the woven hold test, its success check. At fast,
+    level 1, seeds 10000-10005 verified 4 of 6 (the others: the weft overlapping a springing tail by more than the
+    contact margin); the figures of record are the harness runs in docs/results.md."""
     env = gym.make("knotenv/AsymmetricKnot-v0", fidelity="fast", randomize=1)
-    reached = 0
-    for seed in range(10000, 10004):
-        run(env, AsymmetricKnotPolicy(env), seed)
+    reached = verified = 0
+    for seed in range(10000, 10006):
+        info = run(env, AsymmetricKnotPolicy(env), seed)
         pull = env.unwrapped._pull
         if pull is not None and pull.class_before == "asymmetric":
             reached += 1
-            assert pull.holds or "+z" in pull.reason, pull.reason
-    assert reached >= 3
+            assert info["hold_test"] == "woven"
+        verified += bool(info["is_success"])
+    assert reached >= 5 and verified >= 3, (reached, verified)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #11 open: the +z pull strips the Persian knot (L0 seed 10000; L1 0/10 seeds 10000-10009, 8 of "
-    "them in the +z pull): the right end's half turn behind the right warp has no yarn over it",
-)
 def test_scripted_asymmetric_knot_at_level_0_standard_succeeds():
     env = gym.make("knotenv/AsymmetricKnot-v0")
     info = run(env, AsymmetricKnotPolicy(env), 10000)
