@@ -166,7 +166,7 @@ def test_a_neighbour_on_the_target_pair_itself_spoils_the_knot():
     soft friction lets the new yarn slide down past the compliant neighbour on this seed and
     the knot seats anyway (at standard too; at level 1 it was blocked on 3 of 4 seeds), and so did a 28-segment
     hinge-pair yarn with noslip on: the defaults judge a neighbour on the knot's own warps leniently
-    (docs/loom.md).
+    (docs/explanation/loom.md).
     """
     cfg = {**ON, **EXACT_BALL}
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity="fast", config=cfg)

@@ -59,7 +59,7 @@ STANDARD_BEFORE = {
 }
 
 # The fast model before issue #12's second round (20 yarn segments at the standard 0.2 ms step): ``old`` of the
-# bench's fast-model ratio, the fast defaults ``new`` (docs/model.md, "Fast fidelity").
+# bench's fast-model ratio, the fast defaults ``new`` (docs/explanation/model.md, "Two fidelities").
 FAST_BEFORE = {
     "yarn.segments": 20,
     "yarn.tail_segments": 0,

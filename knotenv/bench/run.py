@@ -8,7 +8,7 @@ main job's training throughput with 1 and 2 envs, memory per env,
 how ``mj_step`` cost grows with yarn segments and warps,
 and where the time inside ``mj_step`` goes, and what pixel observations cost
 (:mod:`knotenv.bench.pixels`). Every figure is the median of
-several runs with min and max. ``docs/benchmarks.md`` explains each figure.
+several runs with min and max. ``docs/reference/results-schema.md`` explains each figure.
 
 ``--quick`` (< ~60 s) does one short run of each; the full run does ≥ 5 and
 takes a few minutes. The cores are shared, so the load average is recorded.
