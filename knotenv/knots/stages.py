@@ -34,8 +34,9 @@ from knotenv.knots import catalog
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.topology import parse_word
 
-WRAP_TURNS = 0.9  # turns: a wrap. The presented pile winds ~0.25, carrying the legs back through the outer gaps
-# ~0.75 (not yet a wrap), a finger carrying its end round the warp 1.04-1.26 (scripted, level 1)
+WRAP_TURNS = 0.8  # turns: a wrap. The presented pile winds ~0.25 and carrying the legs back through the outer gaps
+# at most 0.77 (not yet a wrap); a finger carrying its end round the warp passes 0.8 some 4-6 env steps before the
+# knot's word is complete and ends at 1.04-1.26 (scripted, level 1, fast, seeds 10000-10009)
 ORDINALS = ("first", "second")
 FINAL_STAGES = ("tails_out", "tight", "seated", "holds")
 HOLDS = "holds"  # the last stage of every knot: the verified knot (the env's success)
