@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from knotenv.config.episode import CurriculumConfig
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, flatten, load_yaml
 from knotenv.knots import catalog
 
 
@@ -63,13 +63,13 @@ class FinalEvalSection:
     fidelity: str = F("fast", choices=("fast", "standard"), doc="fidelity of the final evaluation")
 
 
-@dataclass
+@config_tree
 class RCConfig:
-    run: RunSection = field(default_factory=RunSection)
-    demos: DemoSection = field(default_factory=DemoSection)
-    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    ppo: PPOSection = field(default_factory=PPOSection)
-    final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
+    run: RunSection
+    demos: DemoSection
+    curriculum: CurriculumConfig
+    ppo: PPOSection
+    final_eval: FinalEvalSection
     env: dict = field(default_factory=dict)  # dotted KnotEnvConfig overrides, e.g. {"action.mode": "delta"}
 
 

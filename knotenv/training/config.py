@@ -22,7 +22,7 @@ from typing import Any
 
 from knotenv import ladder_env_ids
 from knotenv.config import FIDELITIES, make_config
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, flatten, load_yaml, to_dict
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, flatten, load_yaml, to_dict
 from knotenv.envs.cameras import PixelsConfig, validate_pixels
 from knotenv.knots import catalog
 from knotenv.policies.loading import builtin_names, scripted_names
@@ -199,17 +199,17 @@ class FinalEvalSection:
     )
 
 
-@dataclass
+@config_tree
 class TrainConfig:
-    train: RunSection = field(default_factory=RunSection)
-    residual: ResidualSection = field(default_factory=ResidualSection)
-    normalize: NormalizeSection = field(default_factory=NormalizeSection)
-    ppo: PPOSection = field(default_factory=PPOSection)
-    sac: SACSection = field(default_factory=SACSection)
-    bc: BCSection = field(default_factory=BCSection)
-    eval: EvalSection = field(default_factory=EvalSection)
-    checkpoint: CheckpointSection = field(default_factory=CheckpointSection)
-    final_eval: FinalEvalSection = field(default_factory=FinalEvalSection)
+    train: RunSection
+    residual: ResidualSection
+    normalize: NormalizeSection
+    ppo: PPOSection
+    sac: SACSection
+    bc: BCSection
+    eval: EvalSection
+    checkpoint: CheckpointSection
+    final_eval: FinalEvalSection
     pixels: PixelsConfig = field(default_factory=PixelsConfig)  # cameras, with train.obs_mode pixels/state+pixels
     env: dict = field(default_factory=dict)  # dotted KnotEnvConfig overrides, e.g. {"task.time_limit": 1.0}
 
