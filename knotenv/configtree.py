@@ -5,7 +5,7 @@ with :func:`F`, which records the allowed range or choices in the field's
 metadata. This module owns, once for all trees:
 
 * :func:`config_tree`: a tree's sections default to their own defaults;
-* :func:`check_tree` (and :func:`check_value`): refuse a bad value with
+* :func:`check_tree` (and :func:`check_section`, :func:`check_value`): refuse a bad value with
   :class:`ConfigError`, naming the field and its allowed range;
 * :func:`apply_overrides`: dotted-key overrides (``{"warp.pitch": 2e-3}``), with
   types coerced from YAML/CLI strings;
@@ -99,17 +99,24 @@ def check_value(path: str, f: dataclasses.Field, value):
     return value
 
 
+def check_section(section, prefix: str) -> None:
+    """Check every field of ``section``, named ``prefix.field``, and of its nested sections (``prefix.sub.field``)."""
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        if dataclasses.is_dataclass(value):
+            check_section(value, f"{prefix}.{f.name}")
+            continue
+        new = check_value(f"{prefix}.{f.name}", f, value)
+        if new is not value:
+            setattr(section, f.name, new)
+
+
 def check_tree(cfg) -> None:
     """Check every field of every dataclass section of ``cfg`` (non-dataclass sections are left alone)."""
     for sec in dataclasses.fields(cfg):
         sub = getattr(cfg, sec.name)
-        if not dataclasses.is_dataclass(sub):
-            continue
-        for f in dataclasses.fields(sub):
-            value = getattr(sub, f.name)
-            new = check_value(f"{sec.name}.{f.name}", f, value)
-            if new is not value:
-                setattr(sub, f.name, new)
+        if dataclasses.is_dataclass(sub):
+            check_section(sub, sec.name)
 
 
 _TYPES = {"int": int, "float": float, "bool": bool, "str": str, "tuple": tuple}
@@ -240,6 +247,7 @@ __all__ = [
     "F",
     "ConfigError",
     "apply_overrides",
+    "check_section",
     "check_tree",
     "check_value",
     "coerce",

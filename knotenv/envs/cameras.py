@@ -17,10 +17,9 @@ a bad value raises :class:`~knotenv.configtree.ConfigError` naming the field
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
-from knotenv.configtree import ConfigError, F, apply_overrides, check_value
+from knotenv.configtree import ConfigError, F, apply_overrides, check_section
 
 CAMERA_NAMES = ("closeup", "side", "top")
 
@@ -105,15 +104,7 @@ class PixelsConfig:
 
 def validate_pixels(cfg: PixelsConfig, prefix: str = "pixels") -> PixelsConfig:
     """Check every field (named ``pixels.<field>`` / ``pixels.<camera>.<field>``) and that stacked sizes match."""
-    for f in dataclasses.fields(cfg):
-        value = getattr(cfg, f.name)
-        if dataclasses.is_dataclass(value):
-            for g in dataclasses.fields(value):
-                check_value(f"{prefix}.{f.name}.{g.name}", g, getattr(value, g.name))
-        else:
-            new = check_value(f"{prefix}.{f.name}", f, value)
-            if new is not value:
-                setattr(cfg, f.name, new)
+    check_section(cfg, prefix)
     sizes = {n: (cfg.camera(n).height, cfg.camera(n).width) for n in cfg.cameras}
     if len(set(sizes.values())) > 1:
         raise ConfigError(f"{prefix}.cameras: stacked cameras need one resolution (height, width), got {sizes}")
