@@ -53,7 +53,7 @@ def test_good_values_pass():
     "make, key",
     [
         (lambda o: make_config(o), "warp.pitch"),
-        (lambda o: make_loom_config(o), "heddle.speed"),
+        (lambda o: make_loom_config(o), "heddle.drive.speed"),
         (lambda o: resolve(o), "ppo.learning_rate"),
     ],
 )

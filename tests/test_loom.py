@@ -36,7 +36,7 @@ def test_shed_opens_to_its_target_and_reverses():
     assert math.isclose(y, lc.loom.heddle_z * math.tan(math.radians(90 - lc.loom.working_angle)))
     m.shed(+1, "open", trace=True)
     tr = m.last_trace
-    tol = lc.heddle.tolerance
+    tol = lc.heddle.drive.tolerance
     assert abs(tr["heddle/front"][-1] + y) <= tol and abs(tr["heddle/back"][-1] - y) <= tol
     # rack and pinion: the two platforms always move in opposite directions
     assert np.allclose(tr["heddle/front"], -tr["heddle/back"], atol=1e-5)
@@ -73,7 +73,7 @@ def test_beat_up_brings_the_weft_to_the_fell():
     m.beat_up(trace=True)
     w = m.last_trace["sley/weft"]
     assert w[0] > m.lc.weft.insertion_z - 1e-3
-    assert w[-1] - m.lc.sley.weft_radius <= m.lc.sley.tolerance
+    assert w[-1] - m.lc.sley.weft_radius <= m.lc.sley.drive.tolerance
     assert m.q("sley/swing") == pytest.approx(m.lc.sley.swing_angle, abs=0.01)  # comb back out of the sheet
 
 
@@ -89,7 +89,7 @@ def test_pile_preparation_selects_indexes_and_cuts():
     assert all(h == -1 for h in m.handler)  # the weaver took it
     steps = m.lc.pile.indexes_per_knot
     assert m.q("pile/wheel") - w0 == pytest.approx(steps * 2 * math.pi / n, abs=m.lc.pile.angle_tolerance)
-    assert m.q("pile/knife") <= m.lc.pile.tolerance  # knife back open
+    assert m.q("pile/knife") <= m.lc.pile.knife_tolerance  # knife back open
     assert all(t > 0 for t in times.values())
     knife = [p for p in m.log if p.mechanism == "knife"]
     assert [p.phase for p in knife] == ["cut", "open"]
@@ -99,7 +99,7 @@ def test_arm_travels_to_each_pair():
     m = _mech(knots=4)
     for k in (3, 1):
         m.arm_to_pair(k)
-        assert m.q("arm/x") == pytest.approx(m.geo.pair_x(k), abs=m.lc.arm.tolerance)
+        assert m.q("arm/x") == pytest.approx(m.geo.pair_x(k), abs=m.lc.arm.drive.tolerance)
     assert m.geo.pair_x(1) - m.geo.pair_x(0) == pytest.approx(2 * PITCH)
 
 
@@ -111,9 +111,9 @@ def test_the_fell_rises_one_row_height_per_woven_row_and_the_mechanisms_follow()
         m.row_weaving()
         fell = row * h  # the wefts of this row are beaten onto the knots of the rows below
         assert m.fell_z == pytest.approx(fell)
-        assert m.q("sley/weft") - fell - m.lc.sley.weft_radius <= m.lc.sley.tolerance  # the weft lies on the fell
+        assert m.q("sley/weft") - fell - m.lc.sley.weft_radius <= m.lc.sley.drive.tolerance  # the weft lies on the fell
         m.arm_to_pair(row % 2)
-        assert m.q("arm/z") == pytest.approx(fell, abs=m.lc.arm.tolerance)  # the weaver works at the fell
+        assert m.q("arm/z") == pytest.approx(fell, abs=m.lc.arm.drive.tolerance)  # the weaver works at the fell
         z = m.data.site_xpos[m.model.site("warp/w0_fell").id, 2]
         assert z == pytest.approx(fell)  # the warps leave the carpet at the fell
     m.reset()
@@ -140,11 +140,11 @@ def test_per_warp_tensions_set_the_warp_loads():
 def test_phase_time_comes_from_the_simulated_motion():
     m = _mech()
     t = m.weft_pass("p")
-    wc = m.lc.weft
+    wc = m.lc.weft.drive
     planned = Trapezoid(-m.geo.carrier_park, m.geo.carrier_park, wc.speed, wc.accel).duration
     assert t == pytest.approx(planned, rel=0.05)  # a strong drive follows its speed profile (plus settling)
     # same plan, a drive too weak for the carrier's inertia: the simulated crossing takes longer
-    weak = make_loom_config({"weft.force": 0.5})
+    weak = make_loom_config({"weft.drive.force": 0.5})
     assert _mech(weak).weft_pass("p") > 1.2 * t
     assert _mech(knots=8).weft_pass("p") > t  # a wider patch is a longer crossing
 
@@ -177,8 +177,8 @@ def test_trapezoid_profile_reaches_its_goal():
 
 
 def test_loom_config_refusals():
-    with pytest.raises(ConfigError, match=r"heddle\.speed"):
-        make_loom_config({"heddle.speed": -1.0})
+    with pytest.raises(ConfigError, match=r"heddle\.drive\.speed=-1\.0 is out of range; allowed \[0\.001, 5\.0\]"):
+        make_loom_config({"heddle.drive.speed": -1.0})
     with pytest.raises(ConfigError, match="unknown config key"):
         make_loom_config({"heddle.nope": 1})
     with pytest.raises(ConfigError, match="loom.heddle_z"):

@@ -59,7 +59,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--config", default=None, help="knot env YAML overrides")
     p.add_argument("--loom-config", default=None, help="loom YAML overrides (e.g. configs/loom.yaml)")
     p.add_argument(
-        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="loom config overrides, e.g. heddle.speed=0.2"
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="loom config overrides, e.g. heddle.drive.speed=0.2"
     )
     p.add_argument("--json", default=None, metavar="OUT.json")
     p.add_argument("--image", default=None, metavar="OUT.png")

@@ -80,7 +80,7 @@ class WeftConfig:
         "angle of each warp leg of the open shed to the warp sheet, deg: 90 - the loom's working angle of 86 deg "
         "(thesis App. A)",
     )
-    carrier_speed: float = F(0.5, 0.01, 5.0, "weft carrier speed through the shed, m/s (the loom's weft.speed)")
+    carrier_speed: float = F(0.5, 0.01, 5.0, "weft carrier speed through the shed, m/s (the loom's weft.drive.speed)")
     shed_time: float = F(0.05, 0.005, 1.0, "time the heddle takes to open or change the shed in the test, s")
     beat_time: float = F(
         0.15, 0.02, 2.0, "time of the sley's stroke from above the weft to just above a seated knot's weft, s"

@@ -121,7 +121,7 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
             type=BOX,
             pos=[0, sy * 0.006, sy * 0.004],
             size=[span, 0.002, 0.003],
-            mass=h.platform_mass,
+            mass=h.drive.mass,
             rgba=COLORS["heddle"],
         )
         b.add_geom(
@@ -181,7 +181,7 @@ def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     b = spec.worldbody.add_body(name="weft/carrier_b", pos=[0, 0, wc.insertion_z], gravcomp=1)
     lim = g.carrier_park + 0.05
     _servo_joint(b, "weft/carrier", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=rr)
-    b.add_geom(type=BOX, size=[0.012, 0.004, 0.003], mass=wc.carrier_mass, rgba=COLORS["carrier"])
+    b.add_geom(type=BOX, size=[0.012, 0.004, 0.003], mass=wc.drive.mass, rgba=COLORS["carrier"])
     b.add_geom(
         type=CYL, fromto=[0, 0, 0.003, 0, 0, 0.007], size=[0.002, 0, 0], mass=1e-3, rgba=COLORS["weft"]
     )  # weft holder
@@ -200,7 +200,7 @@ def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
             contype=0,
             conaffinity=0,
         )
-    _motor(spec, "weft/carrier", wc.force)
+    _motor(spec, "weft/carrier", wc.drive.force)
 
 
 def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
@@ -210,7 +210,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     press = w.add_body(name="sley/press_b", pos=[0, 0, COMB_H], gravcomp=1)
     _servo_joint(press, "sley/press", SLIDE, [0, 0, 1], rng=(-0.01, park + 0.02), damping=0.5)
     press.add_geom(
-        type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.mass, rgba=COLORS["sley"]
+        type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.drive.mass, rgba=COLORS["sley"]
     )
     comb = press.add_body(name="sley/comb_b", gravcomp=1)
     _servo_joint(comb, "sley/swing", HINGE, [1, 0, 0], rng=(-0.1, s.swing_angle + 0.2), damping=1e-3)
@@ -219,7 +219,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         type=BOX,
         pos=[0, 0, -COMB_H / 2],
         size=[g.half_width + 0.005, 0.0006, COMB_H / 2],
-        mass=0.2 * s.mass,
+        mass=0.2 * s.drive.mass,
         rgba=COLORS["sley"],
         solref=[0.002, 1.0],
         friction=[0.3, 0.005, 1e-4],
@@ -264,10 +264,12 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     a, p = lc.arm, lc.pile
     bx = spec.worldbody.add_body(name="arm/x_b", pos=[0, -0.03, ARM_Z0], gravcomp=1)
     _servo_joint(bx, "arm/x", SLIDE, [1, 0, 0], damping=1.0)
-    bx.add_geom(type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.mass, rgba=COLORS["mech"])
+    bx.add_geom(
+        type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.drive.mass, rgba=COLORS["mech"]
+    )
     bz = bx.add_body(name="arm/z_b", gravcomp=1)
     _servo_joint(bz, "arm/z", SLIDE, [0, 0, 1], damping=1.0)
-    bz.add_geom(type=BOX, pos=[0, 0.01, 0.0], size=[0.006, 0.01, 0.004], mass=0.5 * a.mass, rgba=COLORS["mech"])
+    bz.add_geom(type=BOX, pos=[0, 0.01, 0.0], size=[0.006, 0.01, 0.004], mass=0.5 * a.drive.mass, rgba=COLORS["mech"])
     # Pile preparation on the weaver (Fig. 6.17): tubes box, Geneva-indexed handler, knife.
     box = bz.add_body(name="pile/box_b", pos=[0, -0.005, 0.02], gravcomp=1)
     _servo_joint(box, "pile/box", SLIDE, [1, 0, 0], rng=(-p.tube_pitch, palette_size * p.tube_pitch), damping=0.2)
@@ -277,7 +279,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
             type=CYL,
             fromto=[x, 0, 0, x, 0, 0.016],
             size=[0.003, 0, 0],
-            mass=p.box_mass / palette_size,
+            mass=p.box.mass / palette_size,
             rgba=COLORS["pile"],
         )
     drv = bz.add_body(name="pile/driver_b", pos=[0.02, 0.0, 0.01], gravcomp=1)
@@ -321,9 +323,9 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
         frictionloss=p.cut_force,
     )
     kn.add_geom(type=BOX, size=[0.006, 0.0003, 0.002], mass=p.knife_mass, rgba=COLORS["knife"])
-    _motor(spec, "arm/x", a.force)
-    _motor(spec, "arm/z", a.force)
-    _motor(spec, "pile/box", p.box_force)
+    _motor(spec, "arm/x", a.drive.force)
+    _motor(spec, "arm/z", a.drive.force)
+    _motor(spec, "pile/box", p.box.force)
     _motor(spec, "pile/driver", p.driver_torque)
     _motor(spec, "pile/wheel", 1e3 * p.wheel_inertia * (2 * math.pi * lc.sim.coupling_hz) ** 2)
     act = spec.add_actuator(name="pile/knife", target="pile/knife", trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -339,8 +341,8 @@ def add_pile_cutter(spec, lc: LoomConfig, g: Geometry, knots: int):
     _servo_joint(
         b, "cutter/blade", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=c.cut_force_per_knot * knots
     )
-    b.add_geom(type=BOX, size=[0.004, 0.004, 0.0005], mass=c.mass, rgba=COLORS["cutter"])
-    _motor(spec, "cutter/blade", c.force)
+    b.add_geom(type=BOX, size=[0.004, 0.004, 0.0005], mass=c.drive.mass, rgba=COLORS["cutter"])
+    _motor(spec, "cutter/blade", c.drive.force)
 
 
 def build_loom(lc: LoomConfig, g: Geometry, tension: float, palette_size: int) -> mujoco.MjSpec:

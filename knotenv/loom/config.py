@@ -17,10 +17,37 @@ loom and documented in ``docs/explanation/loom.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, overrides_from
+
+
+@dataclass
+class DriveLimits:
+    """One servoed axis of a mechanism: the mass it moves and its position servo's motion limits.
+
+    Each mechanism section holds its own (``weft.drive``, ``pile.box``, ...) with that axis's defaults; the
+    speed and acceleration shape the trapezoidal velocity profile the servo follows.
+    """
+
+    mass: float = F(0.3, 0.005, 50.0, "mass the axis moves, kg")
+    speed: float = F(0.4, 0.001, 5.0, "speed limit of the axis, m/s")
+    accel: float = F(6.0, 0.01, 200.0, "acceleration limit of the axis, m/s²")
+    tolerance: float = F(1e-3, 1e-6, 0.01, "the axis counts as at its goal within this, m")
+
+
+@dataclass
+class ForceDriveLimits(DriveLimits):
+    """A :class:`DriveLimits` axis with its own motor force limit (the heddle's is a torque, the sley's its beat)."""
+
+    force: float = F(20.0, 0.1, 2000.0, "drive force limit, N")
+
+
+def drive_limits(cls: type[DriveLimits], **defaults):
+    """A section field holding its own ``cls`` drive, with these defaults (the ranges are the drive class's)."""
+    return field(default_factory=functools.partial(cls, **defaults))
 
 
 @dataclass
@@ -43,31 +70,33 @@ class LoomFrameConfig:
 
 @dataclass
 class HeddleConfig:
-    """Rack and pinion: one pinion drives two racks (the platforms) in opposite directions (§6.2.1)."""
+    """Rack and pinion: one pinion drives two racks (the platforms) in opposite directions (§6.2.1).
+
+    ``drive`` is the platforms' motion at the racks (its mass: each platform's); the shed counts as reached
+    within its tolerance.
+    """
 
     pinion_radius: float = F(0.02, 0.002, 0.2, "pinion pitch radius, m")
-    platform_mass: float = F(0.4, 0.01, 50.0, "mass of each heddle platform, kg")
     pinion_inertia: float = F(2e-4, 1e-7, 1.0, "pinion + gearbox + motor inertia at the pinion, kg·m²")
     torque: float = F(5.0, 0.01, 1000.0, "pinion torque limit after the gearbox, N·m")
-    speed: float = F(0.12, 0.001, 2.0, "platform speed limit, m/s")
-    accel: float = F(3.0, 0.01, 100.0, "platform acceleration limit, m/s²")
-    tolerance: float = F(2e-4, 1e-6, 5e-3, "the shed counts as reached within this of its target, m")
+    drive: DriveLimits = drive_limits(DriveLimits, mass=0.4, speed=0.12, accel=3.0, tolerance=2e-4)
 
 
 @dataclass
 class WeftConfig:
-    """Mobile robot with conical wheels riding on the warps, carrying the weft holder (§6.2.2, Fig. 6.27)."""
+    """Mobile robot with conical wheels riding on the warps, carrying the weft holder (§6.2.2, Fig. 6.27).
 
-    carrier_mass: float = F(0.25, 0.01, 10.0, "weft carrier mass, kg")
-    speed: float = F(0.5, 0.01, 5.0, "carrier speed limit, m/s")
-    accel: float = F(6.0, 0.1, 100.0, "carrier acceleration limit, m/s²")
-    force: float = F(20.0, 0.1, 1000.0, "carrier drive force limit, N")
+    ``drive`` is the carrier's; it counts as parked within its tolerance.
+    """
+
+    drive: ForceDriveLimits = drive_limits(
+        ForceDriveLimits, mass=0.25, speed=0.5, accel=6.0, force=20.0, tolerance=1e-3
+    )
     rolling_resistance: float = F(0.02, 0.0, 0.5, "rolling resistance coefficient of the wheels on the warps")
     footprint_warps: int = F(8, 1, 200, "warps under the carrier's wheels at a time (each pressed with App. A's load)")
     park_margin: float = F(0.02, 0.002, 0.5, "where the carrier waits, beyond the outermost warp, m")
     insertion_z: float = F(0.03, 0.005, 0.5, "height above the fell where the weft is laid in the shed, m")
     wheel_radius: float = F(6e-3, 1e-3, 0.05, "conical wheel radius at its large end, m (geometry for show)")
-    tolerance: float = F(1e-3, 1e-5, 0.01, "the carrier counts as parked within this of its goal, m")
 
 
 @dataclass
@@ -75,12 +104,11 @@ class SleyConfig:
     """Prismatic actuator plus four-bar beating the weft onto the fell (§6.2.2, Fig. 6.12b–6.13).
 
     The four-bar is reduced to its output: a swing hinge that brings the comb into
-    the warp sheet, then the prismatic actuator presses it down.
+    the warp sheet, then the prismatic actuator presses it down. ``drive`` is the press (comb + slide); the
+    weft counts as at the fell within its tolerance, and its force limit is the beat-up force.
     """
 
-    mass: float = F(0.3, 0.01, 20.0, "sley (comb + slide) mass, kg")
-    speed: float = F(0.4, 0.01, 5.0, "press speed limit, m/s")
-    accel: float = F(8.0, 0.1, 200.0, "press acceleration limit, m/s²")
+    drive: DriveLimits = drive_limits(DriveLimits, mass=0.3, speed=0.4, accel=8.0, tolerance=2e-4)
     overtravel: float = F(1e-3, 0.0, 0.01, "the press target lies this far below the weft at the fell, m")
     swing_angle: float = F(0.6, 0.05, 1.5, "four-bar output rotation from parked to in the warp sheet, rad")
     swing_speed: float = F(8.0, 0.1, 100.0, "swing speed limit, rad/s")
@@ -90,18 +118,17 @@ class SleyConfig:
     weft_mass: float = F(
         0.02, 1e-4, 1.0, "crutch: mass of the beaten weft line, kg (heavier than real for stiff contact)"
     )
-    tolerance: float = F(2e-4, 1e-6, 5e-3, "the weft counts as at the fell within this, m")
 
 
 @dataclass
 class PilePrepConfig:
-    """Colour tubes on a stepper-driven selection box, Geneva-indexed handler, knife (§6.2.4, Fig. 6.17)."""
+    """Colour tubes on a stepper-driven selection box, Geneva-indexed handler, knife (§6.2.4, Fig. 6.17).
+
+    ``box`` is the selection box's stepper drive; a tube counts as aligned within its tolerance.
+    """
 
     tube_pitch: float = F(0.012, 0.002, 0.1, "spacing of the colour tubes in the selection box, m")
-    box_mass: float = F(0.15, 0.005, 5.0, "selection box mass, kg")
-    box_speed: float = F(0.3, 0.005, 5.0, "selection box speed limit, m/s")
-    box_accel: float = F(8.0, 0.1, 200.0, "selection box acceleration limit, m/s²")
-    box_force: float = F(15.0, 0.1, 500.0, "stepper force limit on the box, N")
+    box: ForceDriveLimits = drive_limits(ForceDriveLimits, mass=0.15, speed=0.3, accel=8.0, force=15.0, tolerance=2e-4)
     handlings: int = F(4, 3, 12, "pile handlings on the handler = Geneva wheel slots (one index = 2π/handlings)")
     indexes_per_knot: int = F(2, 1, 11, "Geneva indexes per knot: draw the pile past the knife, then present it")
     driver_speed: float = F(10.0, 0.1, 100.0, "Geneva driver speed limit, rev/s")
@@ -116,34 +143,34 @@ class PilePrepConfig:
         0.3, 0.005, 5.0, "knife speed with the full force and no load (sets the cylinder's damping), m/s"
     )
     cut_force: float = F(3.0, 0.0, 200.0, "resistance of the pile while cut, N (acts as sliding friction)")
-    tolerance: float = F(2e-4, 1e-6, 5e-3, "box and knife count as in place within this, m")
+    knife_tolerance: float = F(2e-4, 1e-6, 5e-3, "the knife counts as on its end stop within this, m")
 
 
 @dataclass
 class ArmConfig:
-    """PPP arm carrying the weaver between warp pairs (§6.2.3); simulated, not computed."""
+    """PPP arm carrying the weaver between warp pairs (§6.2.3); simulated, not computed.
 
-    mass: float = F(1.5, 0.05, 50.0, "moving mass of the arm carriage with the weaver, kg")
-    speed: float = F(0.25, 0.005, 5.0, "axis speed limit, m/s")
-    accel: float = F(5.0, 0.1, 100.0, "axis acceleration limit, m/s²")
-    force: float = F(60.0, 0.1, 2000.0, "axis force limit, N")
+    ``drive`` holds for each of its x and z axes; its mass is the arm carriage's with the weaver.
+    """
+
+    drive: ForceDriveLimits = drive_limits(
+        ForceDriveLimits, mass=1.5, speed=0.25, accel=5.0, force=60.0, tolerance=1e-4
+    )
     lift: float = F(4e-3, 0.0, 0.05, "the weaver lifts this far before travelling to the next pair, m")
-    tolerance: float = F(1e-4, 1e-6, 5e-3, "the arm counts as arrived within this, m")
 
 
 @dataclass
 class CutterConfig:
-    """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2)."""
+    """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2).
+
+    ``drive`` is the blade carriage's; it counts as parked within its tolerance.
+    """
 
     every_rows: int = F(
         2, 1, 100, "cut the pile after every this many rows (thesis: each two rows); also after the last"
     )
-    mass: float = F(0.3, 0.01, 10.0, "cutter carriage mass, kg")
-    speed: float = F(0.4, 0.01, 5.0, "cutter speed limit, m/s")
-    accel: float = F(6.0, 0.1, 100.0, "cutter acceleration limit, m/s²")
-    force: float = F(20.0, 0.1, 1000.0, "cutter drive force limit, N")
+    drive: ForceDriveLimits = drive_limits(ForceDriveLimits, mass=0.3, speed=0.4, accel=6.0, force=20.0, tolerance=1e-3)
     cut_force_per_knot: float = F(0.5, 0.0, 100.0, "shearing resistance per knot in a row, N")
-    tolerance: float = F(1e-3, 1e-5, 0.01, "the cutter counts as parked within this, m")
 
 
 @dataclass
@@ -258,7 +285,7 @@ def validate_loom(cfg: LoomConfig) -> LoomConfig:
 
 
 def make_loom_config(config: str | Path | dict | LoomConfig | None = None) -> LoomConfig:
-    """Defaults, then a YAML file path or a dict of dotted overrides (``{"heddle.speed": 0.2}``)."""
+    """Defaults, then a YAML file path or a dict of dotted overrides (``{"heddle.drive.speed": 0.2}``)."""
     if isinstance(config, LoomConfig):
         return validate_loom(config)
     cfg = LoomConfig()
@@ -270,7 +297,9 @@ def make_loom_config(config: str | Path | dict | LoomConfig | None = None) -> Lo
 __all__ = [
     "ArmConfig",
     "CutterConfig",
+    "DriveLimits",
     "FaultConfig",
+    "ForceDriveLimits",
     "HeddleConfig",
     "LoomConfig",
     "LoomFrameConfig",

@@ -98,7 +98,7 @@ class LoomMechanisms(PilePreparation, LoomServos):
     # ---------------------------------------------------------------- phases (thesis work order, Fig. 6.26)
     def shed(self, sense: int, phase: str, trace: bool = False) -> float:
         """Heddle to ``sense`` = +1 (shed), -1 (counter-shed) or 0 (closed, warps in one plane)."""
-        r, tol = self.lc.heddle.pinion_radius, self.lc.heddle.tolerance
+        r, tol = self.lc.heddle.pinion_radius, self.lc.heddle.drive.tolerance
         y = sense * self.geo.shed_open
 
         def platforms_there() -> bool:  # the shed itself (platform positions), not just the motor angle
@@ -138,7 +138,7 @@ class LoomMechanisms(PilePreparation, LoomServos):
         return dur
 
     def weft_at_fell(self) -> bool:
-        return self.q("sley/weft") - self.fell_z - self.lc.sley.weft_radius <= self.lc.sley.tolerance
+        return self.q("sley/weft") - self.fell_z - self.lc.sley.weft_radius <= self.lc.sley.drive.tolerance
 
     def beat_up(self, trace: bool = False) -> float:
         """Swing the comb in, press the weft onto the fell, lift and swing out (one sley cycle)."""

@@ -76,7 +76,7 @@ class PilePreparation:
                 )
         box = self.q("pile/box")
         tube = int(round(box / p.tube_pitch))
-        aligned = 0 <= tube < self.palette_size and abs(box - tube * p.tube_pitch) <= p.tolerance
+        aligned = 0 <= tube < self.palette_size and abs(box - tube * p.tube_pitch) <= p.box.tolerance
         k, at = self.wheel_slot()
         n = self.lc.pile.handlings
         past_knife = drawn_by is not None and at and (drawn_by + k) % n != 0

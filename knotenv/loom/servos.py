@@ -22,8 +22,13 @@ from knotenv.loom.builder import (
     vertical_load_per_warp,
     weft_drag,
 )
-from knotenv.loom.config import LoomConfig
+from knotenv.loom.config import ForceDriveLimits, LoomConfig
 from knotenv.loom.drives import MechanismFault, PhaseRecord, Servo, Trapezoid, geneva_angle
+
+
+def _limits(d: ForceDriveLimits) -> tuple[float, float, float, float]:
+    """A drive's servo limits (force, speed, acceleration, tolerance)."""
+    return d.force, d.speed, d.accel, d.tolerance
 
 
 class LoomServos:
@@ -88,16 +93,16 @@ class LoomServos:
         r = h.pinion_radius
         rev = 2 * math.pi
         spec = {  # name: (limit, vmax, amax, tolerance) in joint units
-            "heddle/pinion": (h.torque, h.speed / r, h.accel / r, h.tolerance / r),
-            "weft/carrier": (wc.force, wc.speed, wc.accel, wc.tolerance),
-            "sley/press": (self.geo.beat_force, s.speed, s.accel, s.tolerance),
+            "heddle/pinion": (h.torque, h.drive.speed / r, h.drive.accel / r, h.drive.tolerance / r),
+            "weft/carrier": _limits(wc.drive),
+            "sley/press": (self.geo.beat_force, s.drive.speed, s.drive.accel, s.drive.tolerance),
             "sley/swing": (self.geo.beat_force * COMB_H, s.swing_speed, s.swing_accel, 0.01),
-            "arm/x": (a.force, a.speed, a.accel, a.tolerance),
-            "arm/z": (a.force, a.speed, a.accel, a.tolerance),
-            "pile/box": (p.box_force, p.box_speed, p.box_accel, p.tolerance),
+            "arm/x": _limits(a.drive),
+            "arm/z": _limits(a.drive),
+            "pile/box": _limits(p.box),
             "pile/driver": (p.driver_torque, p.driver_speed * rev, p.driver_accel * rev, p.angle_tolerance),
             "pile/wheel": (1e3 * p.wheel_inertia * (rev * lc.sim.coupling_hz) ** 2, 1e9, 1e9, p.angle_tolerance),
-            "cutter/blade": (c.force, c.speed, c.accel, c.tolerance),
+            "cutter/blade": _limits(c.drive),
         }
         # Inertia each drive sees: the mass-matrix diagonal at home (armature included); the
         # pinion also moves both racks through the gear equalities.
@@ -295,8 +300,8 @@ class LoomServos:
         """The knife rests on the stop of ``goal`` (closed: at or beyond the stroke; open: at or below 0)."""
         p = self.lc.pile
         q = self.q("pile/knife")
-        there = q >= p.knife_stroke - p.tolerance if goal > 0.5 * p.knife_stroke else q <= p.tolerance
-        return there and abs(self.qd("pile/knife")) <= p.tolerance * self.lc.sim.settle_rate
+        there = q >= p.knife_stroke - p.knife_tolerance if goal > 0.5 * p.knife_stroke else q <= p.knife_tolerance
+        return there and abs(self.qd("pile/knife")) <= p.knife_tolerance * self.lc.sim.settle_rate
 
     def _settled(self, must, goal_of, rate) -> bool:
         d = self.data
