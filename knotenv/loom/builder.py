@@ -24,15 +24,6 @@ ARM_Z0 = 0.02  # m: arm carriage height above the fell at working height (for sh
 DRIVER_ARMATURE = 5e-6  # kg·m²: Geneva driver motor and gearbox inertia
 STOP_TIMECONST = 1e-3  # s: end stops and joint limits (>= 2 timesteps)
 GENEVA_CRANK = 0.006  # m: Geneva driver pin radius (the wheel radius follows from the slot count)
-COLORS = {  # what the knot scene also shows keeps its colour there (knotenv.sim.common.RGBA)
-    **{part: RGBA[part] for part in ("warp", "mech", "weft", "fell", "pile")},
-    "heddle": (0.35, 0.5, 0.7, 1),
-    "carrier": (0.8, 0.55, 0.2, 1),
-    "wheel": (0.2, 0.2, 0.2, 1),
-    "sley": (0.3, 0.6, 0.4, 1),
-    "knife": (0.75, 0.75, 0.8, 1),
-    "cutter": (0.7, 0.2, 0.2, 1),
-}
 
 
 def vertical_load_per_warp(tension: float, working_angle_deg: float) -> float:
@@ -111,7 +102,7 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
     pin = w.add_body(name="heddle/pinion_b", pos=[-g.half_width - 0.03, 0, lf.heddle_z], gravcomp=1)
     jp = _servo_joint(pin, "heddle/pinion", HINGE, [1, 0, 0], damping=1e-3)
     jp.armature = h.pinion_inertia
-    pin.add_geom(type=CYL, fromto=[-0.004, 0, 0, 0.004, 0, 0], size=[r, 0, 0], mass=0.05, rgba=COLORS["heddle"])
+    pin.add_geom(type=CYL, fromto=[-0.004, 0, 0, 0.004, 0, 0], size=[r, 0, 0], mass=0.05, rgba=RGBA["heddle"])
     span = g.half_width + 0.035
     platforms = {}
     for side, sy in (("front", -1), ("back", 1)):
@@ -122,14 +113,14 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
             pos=[0, sy * 0.006, sy * 0.004],
             size=[span, 0.002, 0.003],
             mass=h.drive.mass,
-            rgba=COLORS["heddle"],
+            rgba=RGBA["heddle"],
         )
         b.add_geom(
             type=BOX,
             pos=[-span + 0.005, sy * 0.006, sy * 0.004 + 0.004],
             size=[0.01, 0.002, 0.001],
             mass=1e-3,
-            rgba=COLORS["mech"],
+            rgba=RGBA["mech"],
         )  # rack teeth (for show)
         # The rack follows the pinion: front = -r·θ, back = +r·θ (opposite directions, §6.2.1).
         eq = spec.add_equality(
@@ -150,11 +141,11 @@ def add_heddle_and_warps(spec, lc: LoomConfig, g: Geometry, tension: float):
             pos=[x, sy * 0.003, sy * 0.002],
             size=[1e-4, 0.003, 1e-4],
             mass=1e-5,
-            rgba=COLORS["mech"],
+            rgba=RGBA["mech"],
             contype=0,
             conaffinity=0,
         )  # heddle wire (for show)
-        t = spec.add_tendon(name=f"warp/w{j}", rgba=COLORS["warp"], width=4e-4)
+        t = spec.add_tendon(name=f"warp/w{j}", rgba=RGBA["warp"], width=4e-4)
         for s in ("fell", "eye", "beam"):
             t.wrap_site(f"warp/w{j}_{s}")
         a = spec.add_actuator(name=f"warp/w{j}_tension", target=f"warp/w{j}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
@@ -181,9 +172,9 @@ def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     b = spec.worldbody.add_body(name="weft/carrier_b", pos=[0, 0, wc.insertion_z], gravcomp=1)
     lim = g.carrier_park + 0.05
     _servo_joint(b, "weft/carrier", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=rr)
-    b.add_geom(type=BOX, size=[0.012, 0.004, 0.003], mass=wc.drive.mass, rgba=COLORS["carrier"])
+    b.add_geom(type=BOX, size=[0.012, 0.004, 0.003], mass=wc.drive.mass, rgba=RGBA["carrier"])
     b.add_geom(
-        type=CYL, fromto=[0, 0, 0.003, 0, 0, 0.007], size=[0.002, 0, 0], mass=1e-3, rgba=COLORS["weft"]
+        type=CYL, fromto=[0, 0, 0.003, 0, 0, 0.007], size=[0.002, 0, 0], mass=1e-3, rgba=RGBA["weft"]
     )  # weft holder
     # Conical wheels (Fig. 6.10a: conical so they ride on the inclined warps), geometry for show.
     length = 0.004
@@ -196,7 +187,7 @@ def add_weft_carrier(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
             pos=[x, y, 0],
             euler=[math.pi / 2 if y < 0 else -math.pi / 2, 0, 0],
             mass=5e-3,
-            rgba=COLORS["wheel"],
+            rgba=RGBA["wheel"],
             contype=0,
             conaffinity=0,
         )
@@ -210,7 +201,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
     press = w.add_body(name="sley/press_b", pos=[0, 0, COMB_H], gravcomp=1)
     _servo_joint(press, "sley/press", SLIDE, [0, 0, 1], rng=(-0.01, park + 0.02), damping=0.5)
     press.add_geom(
-        type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.drive.mass, rgba=COLORS["sley"]
+        type=BOX, pos=[0, 0, 0.002], size=[g.half_width + 0.01, 0.003, 0.002], mass=s.drive.mass, rgba=RGBA["sley"]
     )
     comb = press.add_body(name="sley/comb_b", gravcomp=1)
     _servo_joint(comb, "sley/swing", HINGE, [1, 0, 0], rng=(-0.1, s.swing_angle + 0.2), damping=1e-3)
@@ -220,7 +211,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         pos=[0, 0, -COMB_H / 2],
         size=[g.half_width + 0.005, 0.0006, COMB_H / 2],
         mass=0.2 * s.drive.mass,
-        rgba=COLORS["sley"],
+        rgba=RGBA["sley"],
         solref=[0.002, 1.0],
         friction=[0.3, 0.005, 1e-4],
     )
@@ -242,7 +233,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         fromto=[-g.half_width - 0.004, 0, 0, g.half_width + 0.004, 0, 0],
         size=[s.weft_radius, 0, 0],
         mass=s.weft_mass,
-        rgba=COLORS["weft"],
+        rgba=RGBA["weft"],
         solref=[0.002, 1.0],
     )
     wg.contype, wg.conaffinity = 0, 1
@@ -252,7 +243,7 @@ def add_sley(spec, lc: LoomConfig, g: Geometry, load_per_warp: float):
         pos=[0, 0, -0.005],
         size=[g.half_width + 0.01, 0.006, 0.005],
         mass=0,
-        rgba=COLORS["fell"],
+        rgba=RGBA["fell"],
         contype=0,
         conaffinity=0,
     )
@@ -265,11 +256,11 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     bx = spec.worldbody.add_body(name="arm/x_b", pos=[0, -0.03, ARM_Z0], gravcomp=1)
     _servo_joint(bx, "arm/x", SLIDE, [1, 0, 0], damping=1.0)
     bx.add_geom(
-        type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.drive.mass, rgba=COLORS["mech"]
+        type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.drive.mass, rgba=RGBA["mech"]
     )
     bz = bx.add_body(name="arm/z_b", gravcomp=1)
     _servo_joint(bz, "arm/z", SLIDE, [0, 0, 1], damping=1.0)
-    bz.add_geom(type=BOX, pos=[0, 0.01, 0.0], size=[0.006, 0.01, 0.004], mass=0.5 * a.drive.mass, rgba=COLORS["mech"])
+    bz.add_geom(type=BOX, pos=[0, 0.01, 0.0], size=[0.006, 0.01, 0.004], mass=0.5 * a.drive.mass, rgba=RGBA["mech"])
     # Pile preparation on the weaver (Fig. 6.17): tubes box, Geneva-indexed handler, knife.
     box = bz.add_body(name="pile/box_b", pos=[0, -0.005, 0.02], gravcomp=1)
     _servo_joint(box, "pile/box", SLIDE, [1, 0, 0], rng=(-p.tube_pitch, palette_size * p.tube_pitch), damping=0.2)
@@ -280,20 +271,20 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
             fromto=[x, 0, 0, x, 0, 0.016],
             size=[0.003, 0, 0],
             mass=p.box.mass / palette_size,
-            rgba=COLORS["pile"],
+            rgba=RGBA["pile"],
         )
     drv = bz.add_body(name="pile/driver_b", pos=[0.02, 0.0, 0.01], gravcomp=1)
     jd = _servo_joint(drv, "pile/driver", HINGE, [0, 1, 0], damping=1e-4)
     jd.armature = DRIVER_ARMATURE  # motor and gear inertia
     drv.add_geom(
-        type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005, rgba=COLORS["mech"]
+        type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005, rgba=RGBA["mech"]
     )
     drv.add_geom(
         type=CYL,
         fromto=[GENEVA_CRANK, -0.003, 0, GENEVA_CRANK, 0.001, 0],
         size=[0.0006, 0, 0],
         mass=1e-4,
-        rgba=COLORS["knife"],
+        rgba=RGBA["knife"],
     )  # drive pin
     whl = bz.add_body(
         name="pile/wheel_b", pos=[0.02 + GENEVA_CRANK / math.sin(math.pi / p.handlings), 0.0, 0.01], gravcomp=1
@@ -301,7 +292,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     jw = _servo_joint(whl, "pile/wheel", HINGE, [0, 1, 0], damping=1e-5)
     jw.armature = p.wheel_inertia  # the handler with its piles
     r_w = GENEVA_CRANK / math.tan(math.pi / p.handlings)
-    whl.add_geom(type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[r_w, 0, 0], mass=0.005, rgba=COLORS["pile"])
+    whl.add_geom(type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[r_w, 0, 0], mass=0.005, rgba=RGBA["pile"])
     for k in range(p.handlings):
         ang = 2 * math.pi * k / p.handlings
         whl.add_geom(
@@ -309,7 +300,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
             pos=[0.8 * r_w * math.cos(ang), -0.0012, 0.8 * r_w * math.sin(ang)],
             size=[0.0008, 0.0002, 0.0008],
             mass=1e-5,
-            rgba=COLORS["mech"],
+            rgba=RGBA["mech"],
         )  # handlings (for show)
     kn = bz.add_body(name="pile/knife_b", pos=[0, -0.012, 0.03], gravcomp=1)
     # A force cylinder between two end stops; its damping sets the free speed (knife_speed).
@@ -322,7 +313,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
         damping=p.knife_force / p.knife_speed,
         frictionloss=p.cut_force,
     )
-    kn.add_geom(type=BOX, size=[0.006, 0.0003, 0.002], mass=p.knife_mass, rgba=COLORS["knife"])
+    kn.add_geom(type=BOX, size=[0.006, 0.0003, 0.002], mass=p.knife_mass, rgba=RGBA["knife"])
     _motor(spec, "arm/x", a.drive.force)
     _motor(spec, "arm/z", a.drive.force)
     _motor(spec, "pile/box", p.box.force)
@@ -341,7 +332,7 @@ def add_pile_cutter(spec, lc: LoomConfig, g: Geometry, knots: int):
     _servo_joint(
         b, "cutter/blade", SLIDE, [1, 0, 0], rng=(-lim, lim), damping=0.1, frictionloss=c.cut_force_per_knot * knots
     )
-    b.add_geom(type=BOX, size=[0.004, 0.004, 0.0005], mass=c.drive.mass, rgba=COLORS["cutter"])
+    b.add_geom(type=BOX, size=[0.004, 0.004, 0.0005], mass=c.drive.mass, rgba=RGBA["cutter"])
     _motor(spec, "cutter/blade", c.drive.force)
 
 

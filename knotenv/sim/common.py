@@ -1,4 +1,4 @@
-"""Shared constants of the scene: collision bits and colours.
+"""Shared constants of the scene: collision bits, and the colours of the knot scene and the loom.
 
 Contact happens when ``(contype_a & conaffinity_b) or (contype_b & conaffinity_a)``.
 The bits below make exactly these pairs collide: yarn–yarn, yarn–warp,
@@ -34,6 +34,13 @@ RGBA = {
     "tip": (0.95, 0.75, 0.2, 1.0),
     "spreader": (0.25, 0.65, 0.35, 1.0),
     "pile": (0.6, 0.3, 0.7, 1.0),
+    # the loom's mechanisms (knotenv.loom.builder)
+    "heddle": (0.35, 0.5, 0.7, 1.0),
+    "carrier": (0.8, 0.55, 0.2, 1.0),
+    "wheel": (0.2, 0.2, 0.2, 1.0),
+    "sley": (0.3, 0.6, 0.4, 1.0),
+    "knife": (0.75, 0.75, 0.8, 1.0),
+    "cutter": (0.7, 0.2, 0.2, 1.0),
 }
 
 
