@@ -1,5 +1,7 @@
 # PPO from scratch on the task ladder's rung "wrap_first" (issue 41): the episode succeeds, and ends, once
-# the first warp wrapped (the yarn winds at least 0.75 turns round it, knotenv/knots/stages.py). Delta actions and the learning observations, as configs/ppo_full_delta.yaml; level 1, fast fidelity.
+# the first warp wrapped (the yarn winds at least 0.8 turns round it,
+# knotenv/knots/stages.py). Delta actions and the learning observations, as configs/ppo_full_delta.yaml; level 1,
+# fast fidelity.
 # The final evaluation is the harness from the standard reset on held-out seeds 10000+, 50 episodes, beside the
 # scripted knot on the same rung. Results: docs/results/ppo_ladder_wrap_first.json.
 #   nice -n 10 python train.py --config configs/ppo_ladder_wrap_first.yaml --run-dir runs/ladder_wrap_first
@@ -22,7 +24,8 @@ env:
   task:
     learning_obs: true
     w_action: 0.001  # as configs/ppo_full_delta.yaml: the default 0.01 outweighs progress in delta mode
-    reward_mode: dense  # REWARD_MODE_NOTE
+    reward_mode: dense  # shaped by winding progress: random play reaches no stage, so staged pays nothing
+                        # (python -m knotenv.learning.probes reward-mode)
 normalize:
   obs: true
   reward: true

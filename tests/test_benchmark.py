@@ -92,3 +92,16 @@ def test_budget_overrides_name_their_own_results():
     for bad in ({"demos": "ten"}, {"demos": "0"}, {"seeds": 0}, {"randomize": 7}):
         with pytest.raises(ValueError):
             with_overrides(budgets.get("full"), argparse.Namespace(**{**vars(ns), **bad}))
+
+
+def test_teacher_rows_only_where_the_observation_is_noisy():
+    import dataclasses
+
+    from knotenv.benchmark import budgets, rows
+
+    full = budgets.get("full")
+    names = [r.name for r in rows.suite_rows("symmetric", full)]
+    assert not any(n.startswith("bc-teacher") for n in names)
+    level3 = rows.suite_rows("symmetric", dataclasses.replace(full, randomize=3))
+    teacher = [r for r in level3 if r.name.startswith("bc-teacher")]
+    assert [r.demos for r in teacher] == list(full.bc_demos) and all(r.privileged and r.sigma > 0 for r in teacher)

@@ -107,3 +107,27 @@ def test_a_slipped_grasp_holds_the_yarn_further_in():
 def test_bad_disturbances_are_refused(key, value, match):
     with pytest.raises(ConfigError, match=match):
         gym.make(ENV, randomize=3, config={key: value})
+
+
+def test_clean_obs_is_the_observation_without_the_tracker_noise():
+    env, l2 = _play(2, None, 0)
+    assert np.array_equal(env.unwrapped.clean_obs, l2[0])  # no noise below level 3: the same observation
+    env3, noisy = _play(3, {**OFF, "disturb.keypoint_noise": 0.7e-3}, 0)
+    assert np.array_equal(env3.unwrapped.clean_obs, l2[0])  # what the sim holds, before the tracker's noise
+    assert not np.array_equal(noisy[0], l2[0])
+
+
+def test_a_privileged_teacher_acts_on_the_clean_observation():
+    from knotenv.learning.dart import PrivilegedExpert
+
+    seen = []
+
+    class Recorder:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            seen.append(np.array(obs))
+            return np.zeros(env.action_space.shape, dtype=np.float32), state
+
+    env = gym.make(ENV, randomize=3, fidelity="fast", config={**OFF, "disturb.keypoint_noise": 0.7e-3})
+    obs, _ = env.reset(seed=7)
+    PrivilegedExpert(Recorder(), env).predict(obs)
+    assert np.array_equal(seen[0], env.unwrapped.clean_obs) and not np.array_equal(seen[0], obs)

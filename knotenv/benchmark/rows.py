@@ -9,6 +9,8 @@ Rows of the symmetric suite:
 * ``scripted``: the scripted knot (no training);
 * ``bc-clean-N`` / ``bc-dart-N``: behaviour cloning from N scripted demos, without and with DART noise
   (knotenv/learning/bc.py; the demos of N are the first N of the largest budget's, per seed);
+* ``bc-teacher-N`` (level 3 only): DART demos labelled by the script reading the noise-free observation
+  (:class:`knotenv.learning.dart.PrivilegedExpert`), cloned from the noisy observation the env emits;
 * ``residual-ppo``: residual PPO on the script with a residual scale annealed from 0 (``residual.scale_start``).
 
 PPO from scratch on the ladder's rungs and PPO with the reverse curriculum train with their own commands
@@ -37,6 +39,7 @@ class Row:
     kind: str  # scripted | bc | residual
     demos: int = 0
     sigma: float = 0.0
+    privileged: bool = False  # demo labels from the script reading the noise-free observation
 
     @property
     def learned(self) -> bool:
@@ -49,15 +52,17 @@ def suite_rows(suite: str, budget: Budget) -> list[Row]:
     rows = [Row("scripted", "scripted")]
     for sigma, tag in ((0.0, "clean"), (budget.bc_sigma, "dart")):
         rows += [Row(f"bc-{tag}-{n}", "bc", n, sigma) for n in budget.bc_demos]
+    if budget.randomize == 3:  # only level 3's observation is noisy, so only there does a teacher see more
+        rows += [Row(f"bc-teacher-{n}", "bc", n, budget.bc_sigma, privileged=True) for n in budget.bc_demos]
     rows.append(Row("residual-ppo", "residual"))
     return rows
 
 
-def _demos(budget: Budget, sigma: float, seed: int, work: Path) -> dart.Demos:
-    """The largest budget's demos of this seed and noise, collected once and kept in ``work`` (resumable)."""
+def _demos(budget: Budget, sigma: float, seed: int, work: Path, privileged: bool = False) -> dart.Demos:
+    """The largest budget's demos of this seed, noise and teacher, collected once and kept in ``work``."""
     spec = catalog.get("symmetric")
     n = max(budget.bc_demos)
-    path = work / "demos" / f"sigma{sigma:g}_s{seed}_n{n}.npz"
+    path = work / "demos" / f"{'teacher_' if privileged else ''}sigma{sigma:g}_s{seed}_n{n}.npz"
     if path.is_file():
         with np.load(path) as z:
             return dart.Demos(z["obs"], z["actions"], z["lengths"], z["successes"], z["seeds"], {"sigma": sigma})
@@ -71,6 +76,7 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path) -> dart.Demos:
         fidelity=budget.fidelity,
         config=dict(budget.env) or None,
         workers=budget.workers,
+        privileged=privileged,
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
@@ -82,7 +88,7 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path) -> dart.Demos:
 def _bc(row: Row, budget: Budget, seed: int, work: Path) -> dict:
     import gymnasium as gym
 
-    demos = _demos(budget, row.sigma, seed, work).first(row.demos)
+    demos = _demos(budget, row.sigma, seed, work, row.privileged).first(row.demos)
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity=budget.fidelity, config=dict(budget.env) or None)
     cfg = bc.BCConfig(
         epochs=budget.bc_epochs,

@@ -106,6 +106,7 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
         self._renderer = None
         self._knot_site, self._knot_site_z = None, None
         self._disturb = None  # level 3's disturbances of the episode (knotenv.envs.disturb), set at reset
+        self.clean_obs = None  # the last state observation before level 3's tracker noise (privileged teachers)
         self.cfg = self.base_cfg
         self.sim = Simulator(self.cfg)
         t = self.cfg.task
@@ -352,6 +353,7 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
     def _obs(self) -> np.ndarray:
         wraps = self._knot.wraps
         obs = observation.state_vector(self.sim, self._snap, wraps, self.cfg.task, self.knot_site, self.actions)
+        self.clean_obs = obs.copy()  # what a privileged teacher reads (knotenv.learning.dart.PrivilegedExpert)
         if self._disturb is not None:  # level 3: the keypoints as a vision tracker would report them
             self._disturb.noisy_keypoints(obs, self.obs_layout)
         return obs

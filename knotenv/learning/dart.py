@@ -105,6 +105,32 @@ class NoisyExpert:
         return noisy, state
 
 
+class PrivilegedExpert:
+    """``expert`` acting on the env's noise-free observation (``env.unwrapped.clean_obs``), not the one it is given.
+
+    At level 3 the observation carries a vision tracker's keypoint noise. A teacher that reads the true keypoints
+    labels each noisy observation with what the script does from the true state, and the clone learns to act from
+    the noisy observation alone (teacher-student distillation: Chen et al. 2019, "Learning by Cheating"). At levels
+    0-2 the two observations are the same, and so are the labels.
+    """
+
+    def __init__(self, expert, env: gym.Env):
+        self.expert, self.env = expert, env.unwrapped
+        self.name = f"privileged-{getattr(expert, 'name', 'expert')}"
+
+    def reset(self) -> None:
+        if hasattr(self.expert, "reset"):
+            self.expert.reset()
+
+    def seed_episode(self, episode_seed: int) -> None:
+        if hasattr(self.expert, "seed_episode"):
+            self.expert.seed_episode(episode_seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        clean = self.env.clean_obs if self.env.clean_obs is not None else obs
+        return self.expert.predict(clean, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
 @dataclass
 class Demos:
     """Demonstrations for cloning: stacked per-step observations and clean labels, and per-episode facts."""
@@ -148,7 +174,7 @@ class Demos:
 
 def _play(args) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
     """One worker's share: (seed, obs, labels, success) per episode."""
-    env_id, expert, seeds, sigma, randomize, fidelity, config, threads = args
+    env_id, expert, seeds, sigma, randomize, fidelity, config, threads, privileged = args
     import torch
 
     import knotenv  # noqa: F401  (registers the env ids in a spawned worker)
@@ -156,7 +182,8 @@ def _play(args) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
     torch.set_num_threads(threads)
     env = gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
     try:
-        policy = NoisyExpert(load_policy(expert, env), sigma)
+        teacher = load_policy(expert, env)
+        policy = NoisyExpert(PrivilegedExpert(teacher, env) if privileged else teacher, sigma)
         out = []
         for s in seeds:
             ep = run_episode(env, policy, int(s))
@@ -177,8 +204,13 @@ def collect(
     fidelity: str = "fast",
     config: dict | None = None,
     workers: int = 1,
+    privileged: bool = False,
 ) -> Demos:
-    """``episodes`` DART demos of ``expert`` (seeds ``seed, seed+1, ...``), on ``workers`` processes."""
+    """``episodes`` DART demos of ``expert`` (seeds ``seed, seed+1, ...``), on ``workers`` processes.
+
+    ``privileged``: the expert reads the noise-free observation (:class:`PrivilegedExpert`); the demos keep the
+    observation the env emitted, noise included.
+    """
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
     if not isinstance(workers, int) or workers < 1:
@@ -187,7 +219,10 @@ def collect(
     t0 = time.perf_counter()
     seeds = np.arange(seed, seed + episodes)
     workers = min(workers, episodes)
-    jobs = [(env_id, expert, seeds[k::workers], sigma, randomize, fidelity, config, 1) for k in range(workers)]
+    jobs = [
+        (env_id, expert, seeds[k::workers], sigma, randomize, fidelity, config, 1, bool(privileged))
+        for k in range(workers)
+    ]
     if workers == 1:
         parts = [_play(jobs[0])]
     else:
@@ -207,9 +242,19 @@ def collect(
             "seed": int(seed),
             "randomize": int(randomize),
             "fidelity": fidelity,
+            "privileged": bool(privileged),
         },
         wall_s=time.perf_counter() - t0,
     )
 
 
-__all__ = ["ActionNoise", "Demos", "NoisyExpert", "add_noise", "check_sigma", "collect", "noise_rng"]
+__all__ = [
+    "ActionNoise",
+    "Demos",
+    "NoisyExpert",
+    "PrivilegedExpert",
+    "add_noise",
+    "check_sigma",
+    "collect",
+    "noise_rng",
+]
