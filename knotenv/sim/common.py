@@ -44,6 +44,23 @@ RGBA = {
 }
 
 
+AXES = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
+
+
+def add_capsule_link(body, name: str, length: float, radius: float, along: str = "x", **attrs):
+    """One link of a cable (warp, yarn, weft): a capsule from ``body``'s origin ``length`` along its ``along`` axis."""
+    end = [length * c for c in AXES[along]]
+    return body.add_geom(
+        name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *end], size=[radius, 0, 0], **attrs
+    )
+
+
+def add_bending_hinges(body, name: str, bend_axes: str = "yz", **attrs) -> None:
+    """A cable joint that bends but does not twist: a hinge ``{name}_{a}`` about each of ``body``'s ``bend_axes``."""
+    for ax in bend_axes:
+        body.add_joint(name=f"{name}_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=AXES[ax], **attrs)
+
+
 def add_position_actuator(
     spec: mujoco.MjSpec, name: str, joint: str, lo: float, hi: float, kp: float, kv: float, force: float | None = None
 ):

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import FellConfig, WarpConfig
-from knotenv.sim.common import FELL, RGBA, SPREADER, WARP, collision
+from knotenv.sim.common import FELL, RGBA, SPREADER, WARP, add_bending_hinges, add_capsule_link, collision
 
 
 def window_x(n_neighbours: int, pitch: float) -> np.ndarray:
@@ -64,13 +64,8 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4, tension
         seg = length / nseg
         if is_static(cfg, k):
             body = spec.worldbody.add_body(name=f"w{k}_s0", pos=[x, 0.0, cfg.z_bottom])
-            g = body.add_geom(
-                name=f"w{k}_g0",
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, 0, 0, length],
-                size=[cfg.radius, 0, 0],
-                rgba=RGBA["warp"],
-                friction=[cfg.friction, 0.005, 0.0001],
+            g = add_capsule_link(
+                body, f"w{k}_g0", length, cfg.radius, "z", rgba=RGBA["warp"], friction=[cfg.friction, 0.005, 0.0001]
             )
             collision(g, WARP, SPREADER)
             body.add_site(name=f"w{k}_top", pos=[0, 0, length], size=[2e-4, 0, 0], group=3)
@@ -92,19 +87,13 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4, tension
         parent = tens
         for s in range(nseg):
             body = parent.add_body(name=f"w{k}_s{s}", pos=[0, 0, 0 if s == 0 else seg])
-            for ax, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0])):
-                body.add_joint(
-                    name=f"w{k}_s{s}_{ax}",
-                    type=mujoco.mjtJoint.mjJNT_HINGE,
-                    axis=axis,
-                    damping=cfg.joint_damping,
-                    armature=cfg.armature,
-                )
-            g = body.add_geom(
-                name=f"w{k}_g{s}",
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, 0, 0, seg],
-                size=[cfg.radius, 0, 0],
+            add_bending_hinges(body, f"w{k}_s{s}", "xy", damping=cfg.joint_damping, armature=cfg.armature)
+            g = add_capsule_link(
+                body,
+                f"w{k}_g{s}",
+                seg,
+                cfg.radius,
+                "z",
                 mass=mass,
                 rgba=RGBA["target_warp" if is_target else "warp"],
                 friction=[cfg.friction, 0.005, 0.0001],

@@ -29,7 +29,18 @@ import numpy as np
 
 from knotenv.config import KnotEnvConfig
 from knotenv.sim import warps
-from knotenv.sim.common import FELL, KNOT, RGBA, SLEY, WARP, WEFT, YARN, collision
+from knotenv.sim.common import (
+    FELL,
+    KNOT,
+    RGBA,
+    SLEY,
+    WARP,
+    WEFT,
+    YARN,
+    add_bending_hinges,
+    add_capsule_link,
+    collision,
+)
 
 PREFIX = "weft/"
 PARK_CLEAR = 1e-3  # m: the dents wait this far above the parked weft
@@ -81,24 +92,9 @@ def build_weft(cfg: KnotEnvConfig) -> mujoco.MjSpec:
     for i in range(n):
         if i:
             parent = parent.add_body(name=f"w{i}", pos=[seg, 0, 0], gravcomp=1.0)
-            for ax, axis in (("y", [0, 1, 0]), ("z", [0, 0, 1])):
-                parent.add_joint(
-                    name=f"w{i}_{ax}",
-                    type=mujoco.mjtJoint.mjJNT_HINGE,
-                    axis=axis,
-                    stiffness=stiff,
-                    damping=1e-6,
-                    armature=1e-9,
-                )
-        g = parent.add_geom(
-            name=f"wg{i}",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[0, 0, 0, seg, 0, 0],
-            size=[wc.radius, 0, 0],
-            mass=mass,
-            rgba=WEFT_RGBA,
-            condim=3,
-            margin=wc.contact_margin,
+            add_bending_hinges(parent, f"w{i}", stiffness=stiff, damping=1e-6, armature=1e-9)
+        g = add_capsule_link(
+            parent, f"wg{i}", seg, wc.radius, mass=mass, rgba=WEFT_RGBA, condim=3, margin=wc.contact_margin
         )
         collision(g, WEFT, WEFT_AFFINITY)  # (contact parameters are set on colliding geoms; then :func:`park`)
     parent.add_site(name="end1", pos=[seg, 0, 0], size=[2e-4, 0, 0], group=3)

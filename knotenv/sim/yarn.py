@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from knotenv.config import YarnConfig
-from knotenv.sim.common import RGBA, YARN, YARN_AFFINITY, collision
+from knotenv.sim.common import RGBA, YARN, YARN_AFFINITY, add_bending_hinges, add_capsule_link, collision
 
 
 def segment_lengths(cfg: YarnConfig) -> np.ndarray:
@@ -105,20 +105,12 @@ def _add_joint(body, i: int, k: float, cfg: YarnConfig):
     if cfg.joint_type == "ball":
         body.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, **kw)
         return
-    for ax, axis in (("y", [0, 1, 0]), ("z", [0, 0, 1])):
-        body.add_joint(name=f"yj{i}_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, **kw)
+    add_bending_hinges(body, f"yj{i}", **kw)
 
 
 def _add_capsule(body, i: int, seg: float, mass: float, cfg: YarnConfig):
-    g = body.add_geom(
-        name=f"yg{i}",
-        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=[0, 0, 0, seg, 0, 0],
-        size=[cfg.radius, 0, 0],
-        mass=mass,
-        rgba=RGBA["yarn"],
-        friction=[cfg.friction, 0.005, 0.0001],
-        condim=3,
+    g = add_capsule_link(
+        body, f"yg{i}", seg, cfg.radius, mass=mass, rgba=RGBA["yarn"], friction=[cfg.friction, 0.005, 0.0001], condim=3
     )
     collision(g, YARN, YARN_AFFINITY if cfg.self_collision else YARN_AFFINITY & ~YARN)
     body.gravcomp = 1.0
