@@ -29,20 +29,19 @@ from knotenv.config import KnotEnvConfig
 TORSION, ROLLING = 0.005, 1e-4  # torsional and rolling coefficients (unused at condim 3)
 
 
+# a colliding geom's contact role, by the prefix of its name (the part of the scene that built it)
+ROLE_OF_PREFIX = {
+    "yarn/": "yarn",
+    "loom/": "warp",
+    "fell/": "fell",
+    "weaver/": "weaver",
+    "carpet/": "carpet",
+    "weft/": "weft",
+}
+
+
 def _role(name: str) -> str | None:
-    if name.startswith("yarn/"):
-        return "yarn"
-    if name.startswith("loom/"):
-        return "warp"
-    if name.startswith("fell/"):
-        return "fell"
-    if name.startswith("weaver/"):
-        return "weaver"
-    if name.startswith("carpet/"):
-        return "carpet"
-    if name.startswith("weft/"):
-        return "weft"
-    return None
+    return next((role for prefix, role in ROLE_OF_PREFIX.items() if name.startswith(prefix)), None)
 
 
 def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
@@ -64,9 +63,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
             continue
         role = _role(g.name)
         if role is None:
-            raise ValueError(
-                f"colliding geom {g.name!r} has no contact role (prefix yarn/, loom/, fell/, weaver/ or carpet/)"
-            )
+            raise ValueError(f"colliding geom {g.name!r} has no contact role (prefix one of {list(ROLE_OF_PREFIX)})")
         g.friction = [mu[role], TORSION, ROLLING]
         g.priority = {"yarn": 0, "weft": 2}.get(role, 1)  # the weft's friction rules its contacts with the warps too
         if role == "carpet":  # the neighbour knot: its own (priority-1) contact softness
