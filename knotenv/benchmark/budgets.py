@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 
@@ -30,41 +31,36 @@ class Budget:
     workers: int = 2  # processes that play the demos
 
 
-BUDGETS = {
-    "smoke": Budget(
-        name="smoke",
-        fidelity="fast",
-        randomize=1,
-        eval_episodes=2,
-        eval_seed=10_000,
-        seeds=(0, 1, 2),
-        bc_demos=(1, 2),
-        bc_sigma=0.02,
-        bc_epochs=2,
-        bc_batch_size=64,
-        bc_learning_rate=1e-3,
-        residual_steps=64,
-        residual_scale=0.05,
-        env={"task.time_limit": 0.5},
-        ppo={"ppo.n_steps": 32, "ppo.batch_size": 32, "ppo.n_epochs": 1, "ppo.net_arch": [16, 16]},
-        workers=1,
-    ),
-    "full": Budget(
-        name="full",
-        fidelity="standard",
-        randomize=1,
-        eval_episodes=200,
-        eval_seed=10_000,
-        seeds=(0, 1, 2),
-        bc_demos=(10, 100, 1000),
-        bc_sigma=0.02,
-        bc_epochs=200,  # issue 41's probe: 256-256 ReLU, Adam 1e-3, 200 epochs of MSE
-        bc_batch_size=256,
-        bc_learning_rate=1e-3,
-        residual_steps=80_000,
-        residual_scale=0.05,
-    ),
-}
+FULL = Budget(
+    name="full",
+    fidelity="standard",
+    randomize=1,
+    eval_episodes=200,
+    eval_seed=10_000,
+    seeds=(0, 1, 2),
+    bc_demos=(10, 100, 1000),
+    bc_sigma=0.02,
+    bc_epochs=200,  # issue 41's probe: 256-256 ReLU, Adam 1e-3, 200 epochs of MSE
+    bc_batch_size=256,
+    bc_learning_rate=1e-3,
+    residual_steps=80_000,
+    residual_scale=0.05,
+)
+# the same protocol cut to a pipeline check: level, seeds, DART noise and learning rates stay the full budget's
+SMOKE = dataclasses.replace(
+    FULL,
+    name="smoke",
+    fidelity="fast",
+    eval_episodes=2,
+    bc_demos=(1, 2),
+    bc_epochs=2,
+    bc_batch_size=64,
+    residual_steps=64,
+    env={"task.time_limit": 0.5},
+    ppo={"ppo.n_steps": 32, "ppo.batch_size": 32, "ppo.n_epochs": 1, "ppo.net_arch": [16, 16]},
+    workers=1,
+)
+BUDGETS = {"smoke": SMOKE, "full": FULL}
 
 
 def get(name: str) -> Budget:
@@ -73,4 +69,4 @@ def get(name: str) -> Budget:
     return BUDGETS[name]
 
 
-__all__ = ["BUDGETS", "Budget", "get"]
+__all__ = ["BUDGETS", "FULL", "SMOKE", "Budget", "get"]
