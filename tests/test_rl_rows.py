@@ -4,7 +4,6 @@ The shared curriculum moves a start back when the demonstration's own actions ve
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from knotenv.envs.demo_start import load_bank
 from knotenv.learning import ladder
 from knotenv.learning import reverse_curriculum as rc
 from knotenv.learning.curriculum_log import curriculum_row, rolling_success
+from tests.test_train import TINY, train_script
 
 ROOT = Path(__file__).resolve().parents[1]
 RC_CONFIG = ROOT / "configs" / "ppo_reverse_curriculum.yaml"
@@ -129,31 +129,12 @@ def test_bad_reverse_curriculum_configs_are_refused():
         rc.resolve(RC_CONFIG, {"ppo.nope": 1})
 
 
-def _train_script():
-    spec = importlib.util.spec_from_file_location("train_script", ROOT / "train.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_a_ladder_rung_trains_through_train_py_into_a_results_record(tmp_path):
     run = tmp_path / "rung"
-    tiny = {
-        "train.total_timesteps": 64,
-        "train.progress_bar": False,
-        "train.verbose": 0,
-        "ppo.n_steps": 32,
-        "ppo.batch_size": 32,
-        "ppo.n_epochs": 2,
-        "ppo.net_arch": [16, 16],
-        "eval.freq": 32,
-        "eval.episodes": 1,
-        "checkpoint.freq": 0,
-        "final_eval.episodes": 2,
-        "env.task.time_limit": 0.5,
-    }
+    # train.py's tiny budget (the rung's config is fast and 2 envs already), shorter, with two final episodes
+    tiny = {**TINY, "train.total_timesteps": 64, "eval.freq": 32, "checkpoint.freq": 0, "final_eval.episodes": 2}
     argv = ["--config", str(ladder.config_path("wrap_first")), "--run-dir", str(run)]
-    assert _train_script().main(argv + [f"{k}={v}" for k, v in tiny.items()]) == 0
+    assert train_script.main(argv + [f"{k}={v}" for k, v in tiny.items()]) == 0
     rec = ladder.write_results(run, "wrap_first", tmp_path / "rec.json")
     rec = json.loads(rec.read_text())
     assert rec["env_id"] == "knotenv/SymmetricKnot-WrapFirst-v0" and rec["reward_mode"] == "dense"

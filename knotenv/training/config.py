@@ -22,7 +22,7 @@ from typing import Any
 
 from knotenv import ladder_env_ids
 from knotenv.config import FIDELITIES, make_config
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, flatten, load_yaml, to_dict
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, flatten, load_yaml, plain
 from knotenv.envs.cameras import PixelsConfig, validate_pixels
 from knotenv.knots import catalog
 from knotenv.policies.loading import builtin_names, scripted_names
@@ -321,14 +321,6 @@ def resolve(*sources: dict[str, Any] | str | Path | None) -> TrainConfig:
     return validate(cfg)
 
 
-def _plain(v):
-    if isinstance(v, tuple):
-        return [_plain(x) for x in v]
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    return v
-
-
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in flat.items():
@@ -336,20 +328,20 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
         *head, last = key.split(".")
         for h in head:
             d = d.setdefault(h, {})
-        d[last] = _plain(value)
+        d[last] = plain(value)
     return out
 
 
 def to_resolved_dict(cfg: TrainConfig) -> dict[str, Any]:
     """Every field: the training sections, the env overrides and the full env config per fidelity used."""
     out = {
-        sec.name: _plain(dataclasses.asdict(getattr(cfg, sec.name)))
+        sec.name: plain(dataclasses.asdict(getattr(cfg, sec.name)))
         for sec in dataclasses.fields(cfg)
         if sec.name != "env"
     }
     out["env"] = _nest(cfg.env)
     fids = dict.fromkeys([cfg.train.fidelity, cfg.eval.fidelity, cfg.final_eval.fidelity])
-    out["env_resolved"] = {fid: to_dict(make_config(dict(cfg.env), fidelity=fid)) for fid in fids}
+    out["env_resolved"] = {fid: plain(dataclasses.asdict(make_config(dict(cfg.env), fidelity=fid))) for fid in fids}
     return out
 
 
