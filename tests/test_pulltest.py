@@ -46,7 +46,7 @@ def test_a_draped_unknotted_yarn_fails():
 
 def test_a_knot_with_its_collar_off_one_warp_fails():
     c = make_config(fidelity="fast")
-    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, skip_left=True))
+    s = _released(ghiordes(c, skip_left=True))
     st, _, _ = _state(s)
     assert st.knot_class != "symmetric"
     assert not _pull(s).holds
@@ -54,11 +54,11 @@ def test_a_knot_with_its_collar_off_one_warp_fails():
 
 def test_knot_gap_tells_a_tight_knot_from_a_loose_one():
     c = make_config(fidelity="fast")
-    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, r_wrap=1.1e-3))
+    s = _released(ghiordes(c, r_wrap=1.1e-3))
     st, wl, wr = _state(s)
     assert st.knot_class == "symmetric"
     tight = knot_gap(s.yarn_points(), wl, wr, c.yarn.radius, c.warp.radius)
-    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, r_wrap=1.8e-3))
+    s = _released(ghiordes(c, r_wrap=1.8e-3))
     st, wl, wr = _state(s)
     loose = knot_gap(s.yarn_points(), wl, wr, c.yarn.radius, c.warp.radius)
     assert st.knot_class == "symmetric"
@@ -81,7 +81,7 @@ def _settled_knot(**pose):
     """A posed Ghiordes knot, settled for 0.3 s on the fell with 0.05 N drawing each tail to the front."""
     c = make_config(fidelity="fast")
     pose = {"z0": 0.6e-3, "dz": 1.0e-3, **pose}
-    s = _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose))
+    s = _released(ghiordes(c, **pose))
     return _settle(s)
 
 
@@ -142,14 +142,14 @@ def _settled_persian(**pose):
     """A posed Persian knot (wraps 1.0 mm about the warp axes: touching), settled like :func:`_settled_knot`."""
     c = make_config(PERSIAN_CFG, fidelity="fast")
     pose = {"r_wrap": 1.0e-3, **pose}
-    s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch, **pose), c)
+    s = _released(persian(c, **pose), c)
     return _settle(s)
 
 
 def test_a_posed_persian_knot_is_asymmetric_and_holds_the_pile_side_pull():
     """The posed Persian knot classifies, and the -y pull alone does not strip it."""
     c = make_config(PERSIAN_CFG, fidelity="fast")
-    s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch), c)
+    s = _released(persian(c), c)
     st, _, _ = _state(s)
     assert st.knot_class == "asymmetric" and not st.tails_between
     res = _pull(_settled_persian())

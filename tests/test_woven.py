@@ -41,7 +41,7 @@ def _cfg(extra=None, persian_yarn=True):
 
 
 def _settled_persian(c, **pose):
-    return _settle(_released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch, r_wrap=1.0e-3, **pose), c))
+    return _settle(_released(persian(c, r_wrap=1.0e-3, **pose), c))
 
 
 def test_the_catalog_names_each_knots_hold_test():
@@ -98,7 +98,7 @@ def test_a_draped_unknotted_yarn_with_the_weft_beaten_over_it_fails():
 
 def test_a_persian_collar_round_one_warp_with_its_end_not_behind_the_other_fails():
     c = _cfg()
-    s = _released(persian(c.yarn.length, c.yarn.segments, c.warp.pitch, right_behind=False), c)
+    s = _released(persian(c, right_behind=False), c)
     assert _state(s)[0].knot_class == "none"
     res, _ = run_hold_test("woven", _settle(s), **_limits(c))
     assert not res.holds
@@ -106,9 +106,7 @@ def test_a_persian_collar_round_one_warp_with_its_end_not_behind_the_other_fails
 
 def test_a_tied_symmetric_knot_passes_both_tests():
     c = _cfg(persian_yarn=False)
-    s = _settle(
-        _released(ghiordes(c.yarn.length, c.yarn.segments, c.warp.pitch, z0=0.6e-3, dz=1.0e-3, collar_rise=1.1e-3), c)
-    )
+    s = _settle(_released(ghiordes(c, z0=0.6e-3, dz=1.0e-3, collar_rise=1.1e-3), c))
     start = s.get_state()
     bare, _ = run_hold_test("bare", s, **_limits(c))
     assert bare.class_before == "symmetric" and bare.holds, bare.reason
