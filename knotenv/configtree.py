@@ -4,7 +4,7 @@ A config tree is a dataclass of *sections*, each a dataclass of fields declared
 with :func:`F`, which records the allowed range or choices in the field's
 metadata. This module owns, once for all trees:
 
-* :func:`config_tree`: a tree's sections default to their own defaults;
+* :func:`config_tree`: a tree's sections default to their own defaults; :func:`section` nests one;
 * :func:`check_tree` (and :func:`check_section`, :func:`check_value`): refuse a bad value with
   :class:`ConfigError`, naming the field and its allowed range;
 * :func:`apply_overrides`: dotted-key overrides (``{"warp.pitch": 2e-3}``), with
@@ -40,6 +40,15 @@ def F(default, lo=None, hi=None, doc: str = "", choices=None, check: Callable | 
     """
     meta = {"lo": lo, "hi": hi, "doc": doc, "choices": choices, "check": check}
     return field(default=default, metadata=meta)
+
+
+def section(factory: Callable[[], Any], doc: str = ""):
+    """A nested section field: a fresh ``factory()`` per instance, with a doc saying what this one is for.
+
+    Use it where one section class serves several places (a drive, a contact's softness); the class's field
+    docs say what each value is, ``doc`` what this instance is and why its defaults are what they are.
+    """
+    return field(default_factory=factory, metadata={"doc": doc})
 
 
 def config_tree(cls):
@@ -257,5 +266,6 @@ __all__ = [
     "overrides_from",
     "parse_kv",
     "plain",
+    "section",
     "to_dict",
 ]

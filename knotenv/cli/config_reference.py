@@ -158,10 +158,24 @@ def _section_doc(section) -> str:
     return " ".join(doc.strip().split("\n\n")[0].split())
 
 
-def _table(tree: str, name: str, section, rows: list[Row], with_fast: bool) -> list[str]:
+def _nested_docs(cfg, prefix: str = "") -> dict[str, str]:
+    """The doc of the field that holds each nested section (``configtree.section``), by its dotted name."""
+    out = {}
+    for f in dataclasses.fields(cfg):
+        sub = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(sub):
+            name = f"{prefix}{f.name}"
+            if doc := f.metadata.get("doc", ""):
+                out[name] = doc
+            out.update(_nested_docs(sub, f"{name}."))
+    return out
+
+
+def _table(tree: str, name: str, section, rows: list[Row], with_fast: bool, field_doc: str = "") -> list[str]:
     out = [f"### {tree} `{name}`", ""]
-    if doc := _section_doc(section):
-        out += [doc, ""]
+    for doc in (field_doc, _section_doc(section)):
+        if doc:
+            out += [doc, ""]
     head = ["field", "type", "default", *(["fast"] if with_fast else []), "range / choices", "unit", "doc"]
     out += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for r in rows:
@@ -177,13 +191,14 @@ def _table(tree: str, name: str, section, rows: list[Row], with_fast: bool) -> l
 def _tree(tree: str, cfg, fast=None) -> list[str]:
     out = []
     fast_sections = dict(sections(fast)) if fast is not None else {}
+    nested_docs = _nested_docs(cfg)
     for name, sec in sections(cfg):
         rows = []
         for f in leaf_fields(sec):
             value = getattr(sec, f.name)
             other = getattr(fast_sections[name], f.name) if fast is not None else None
             rows.append(Row(f"{name}.{f.name}", f, value, other if other != value else None))
-        out += _table(tree, name, sec, rows, with_fast=fast is not None)
+        out += _table(tree, name, sec, rows, with_fast=fast is not None, field_doc=nested_docs.get(name, ""))
     return out
 
 

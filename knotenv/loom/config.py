@@ -17,11 +17,10 @@ loom and documented in ``docs/explanation/loom.md``.
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, overrides_from
+from knotenv.configtree import ConfigError, F, apply_overrides, check_tree, config_tree, overrides_from, section
 
 
 @dataclass
@@ -40,14 +39,9 @@ class DriveLimits:
 
 @dataclass
 class ForceDriveLimits(DriveLimits):
-    """A :class:`DriveLimits` axis with its own motor force limit (the heddle's is a torque, the sley's its beat)."""
+    """A servoed axis, as DriveLimits, with its own motor force limit (the heddle's is a torque, the sley's its beat)."""
 
     force: float = F(20.0, 0.1, 2000.0, "drive force limit, N")
-
-
-def drive_limits(cls: type[DriveLimits], **defaults):
-    """A section field holding its own ``cls`` drive, with these defaults (the ranges are the drive class's)."""
-    return field(default_factory=functools.partial(cls, **defaults))
 
 
 @dataclass
@@ -70,27 +64,24 @@ class LoomFrameConfig:
 
 @dataclass
 class HeddleConfig:
-    """Rack and pinion: one pinion drives two racks (the platforms) in opposite directions (§6.2.1).
-
-    ``drive`` is the platforms' motion at the racks (its mass: each platform's); the shed counts as reached
-    within its tolerance.
-    """
+    """Rack and pinion: one pinion drives two racks (the platforms) in opposite directions (§6.2.1)."""
 
     pinion_radius: float = F(0.02, 0.002, 0.2, "pinion pitch radius, m")
     pinion_inertia: float = F(2e-4, 1e-7, 1.0, "pinion + gearbox + motor inertia at the pinion, kg·m²")
     torque: float = F(5.0, 0.01, 1000.0, "pinion torque limit after the gearbox, N·m")
-    drive: DriveLimits = drive_limits(DriveLimits, mass=0.4, speed=0.12, accel=3.0, tolerance=2e-4)
+    drive: DriveLimits = section(
+        lambda: DriveLimits(mass=0.4, speed=0.12, accel=3.0, tolerance=2e-4),
+        "the platforms' motion at the racks (mass: each platform's); the shed counts as reached within its tolerance",
+    )
 
 
 @dataclass
 class WeftConfig:
-    """Mobile robot with conical wheels riding on the warps, carrying the weft holder (§6.2.2, Fig. 6.27).
+    """Mobile robot with conical wheels riding on the warps, carrying the weft holder (§6.2.2, Fig. 6.27)."""
 
-    ``drive`` is the carrier's; it counts as parked within its tolerance.
-    """
-
-    drive: ForceDriveLimits = drive_limits(
-        ForceDriveLimits, mass=0.25, speed=0.5, accel=6.0, force=20.0, tolerance=1e-3
+    drive: ForceDriveLimits = section(
+        lambda: ForceDriveLimits(mass=0.25, speed=0.5, accel=6.0, force=20.0, tolerance=1e-3),
+        "the carrier's drive; the carrier counts as parked within its tolerance",
     )
     rolling_resistance: float = F(0.02, 0.0, 0.5, "rolling resistance coefficient of the wheels on the warps")
     footprint_warps: int = F(8, 1, 200, "warps under the carrier's wheels at a time (each pressed with App. A's load)")
@@ -104,11 +95,14 @@ class SleyConfig:
     """Prismatic actuator plus four-bar beating the weft onto the fell (§6.2.2, Fig. 6.12b–6.13).
 
     The four-bar is reduced to its output: a swing hinge that brings the comb into
-    the warp sheet, then the prismatic actuator presses it down. ``drive`` is the press (comb + slide); the
-    weft counts as at the fell within its tolerance, and its force limit is the beat-up force.
+    the warp sheet, then the prismatic actuator presses it down.
     """
 
-    drive: DriveLimits = drive_limits(DriveLimits, mass=0.3, speed=0.4, accel=8.0, tolerance=2e-4)
+    drive: DriveLimits = section(
+        lambda: DriveLimits(mass=0.3, speed=0.4, accel=8.0, tolerance=2e-4),
+        "the press (mass: comb + slide); its force limit is the beat-up force (the knot env's "
+        "weft.beat_force_per_width over the patch), and the weft counts as at the fell within its tolerance",
+    )
     overtravel: float = F(1e-3, 0.0, 0.01, "the press target lies this far below the weft at the fell, m")
     swing_angle: float = F(0.6, 0.05, 1.5, "four-bar output rotation from parked to in the warp sheet, rad")
     swing_speed: float = F(8.0, 0.1, 100.0, "swing speed limit, rad/s")
@@ -122,13 +116,14 @@ class SleyConfig:
 
 @dataclass
 class PilePrepConfig:
-    """Colour tubes on a stepper-driven selection box, Geneva-indexed handler, knife (§6.2.4, Fig. 6.17).
-
-    ``box`` is the selection box's stepper drive; a tube counts as aligned within its tolerance.
-    """
+    """Colour tubes on a stepper-driven selection box, Geneva-indexed handler, knife (§6.2.4, Fig. 6.17)."""
 
     tube_pitch: float = F(0.012, 0.002, 0.1, "spacing of the colour tubes in the selection box, m")
-    box: ForceDriveLimits = drive_limits(ForceDriveLimits, mass=0.15, speed=0.3, accel=8.0, force=15.0, tolerance=2e-4)
+    box: ForceDriveLimits = section(
+        lambda: ForceDriveLimits(mass=0.15, speed=0.3, accel=8.0, force=15.0, tolerance=2e-4),
+        "the selection box's stepper drive (mass: the box with its tubes); a tube counts as aligned within its "
+        "tolerance",
+    )
     handlings: int = F(4, 3, 12, "pile handlings on the handler = Geneva wheel slots (one index = 2π/handlings)")
     indexes_per_knot: int = F(2, 1, 11, "Geneva indexes per knot: draw the pile past the knife, then present it")
     driver_speed: float = F(10.0, 0.1, 100.0, "Geneva driver speed limit, rev/s")
@@ -148,28 +143,27 @@ class PilePrepConfig:
 
 @dataclass
 class ArmConfig:
-    """PPP arm carrying the weaver between warp pairs (§6.2.3); simulated, not computed.
+    """PPP arm carrying the weaver between warp pairs (§6.2.3); simulated, not computed."""
 
-    ``drive`` holds for each of its x and z axes; its mass is the arm carriage's with the weaver.
-    """
-
-    drive: ForceDriveLimits = drive_limits(
-        ForceDriveLimits, mass=1.5, speed=0.25, accel=5.0, force=60.0, tolerance=1e-4
+    drive: ForceDriveLimits = section(
+        lambda: ForceDriveLimits(mass=1.5, speed=0.25, accel=5.0, force=60.0, tolerance=1e-4),
+        "each of the x and z axes (mass: the arm carriage with the weaver); the arm counts as arrived within its "
+        "tolerance",
     )
     lift: float = F(4e-3, 0.0, 0.05, "the weaver lifts this far before travelling to the next pair, m")
 
 
 @dataclass
 class CutterConfig:
-    """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2).
-
-    ``drive`` is the blade carriage's; it counts as parked within its tolerance.
-    """
+    """Pile cutter (shearing blade carriage) crossing the patch every few rows (thesis §1.2)."""
 
     every_rows: int = F(
         2, 1, 100, "cut the pile after every this many rows (thesis: each two rows); also after the last"
     )
-    drive: ForceDriveLimits = drive_limits(ForceDriveLimits, mass=0.3, speed=0.4, accel=6.0, force=20.0, tolerance=1e-3)
+    drive: ForceDriveLimits = section(
+        lambda: ForceDriveLimits(mass=0.3, speed=0.4, accel=6.0, force=20.0, tolerance=1e-3),
+        "the blade carriage's drive; the cutter counts as parked within its tolerance",
+    )
     cut_force_per_knot: float = F(0.5, 0.0, 100.0, "shearing resistance per knot in a row, N")
 
 
