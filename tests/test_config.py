@@ -24,6 +24,7 @@ def test_defaults_take_the_thesis_numbers():
         ({"yarn.segments": 3}, "yarn.segments"),
         ({"sim.solver": "magic"}, "sim.solver"),
         ({"weaver.finger_slide_range": [0.004, -0.004]}, "weaver.finger_slide_range"),
+        ({"sim.contact.solimp": [0.99, 0.9999, 1e-4]}, "sim.contact.solimp"),  # MuJoCo's solimp has 5 numbers
     ],
 )
 def test_bad_values_are_refused_naming_the_field(overrides, field):
@@ -116,12 +117,28 @@ def _model_fingerprint(cfg) -> dict:
     return out
 
 
+def _leaf_fields(section, prefix: str):
+    """(dotted path, field) of every value field of ``section``, those of its nested sections included."""
+    for f in dataclasses.fields(section):
+        value = getattr(section, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from _leaf_fields(value, f"{prefix}.{f.name}")
+        else:
+            yield f"{prefix}.{f.name}", f
+
+
+def _value(cfg, path: str):
+    for part in path.split("."):
+        cfg = getattr(cfg, part)
+    return cfg
+
+
 def _scene_fields():
     cfg = make_config(fidelity="fast")
     for sec in SCENE_SECTIONS:
-        for f in dataclasses.fields(getattr(cfg, sec)):
-            if f"{sec}.{f.name}" not in RUNTIME:
-                yield pytest.param(sec, f, id=f"{sec}.{f.name}")
+        for path, f in _leaf_fields(getattr(cfg, sec), sec):
+            if path not in RUNTIME:
+                yield pytest.param(path, f, id=path)
 
 
 @pytest.fixture(scope="module")
@@ -129,11 +146,10 @@ def scene_base_print():
     return _model_fingerprint(make_config(SCENE_BASE, fidelity="fast"))
 
 
-@pytest.mark.parametrize(("sec", "f"), list(_scene_fields()))
-def test_every_scene_and_sim_field_changes_the_compiled_model(sec, f, scene_base_print):
+@pytest.mark.parametrize(("path", "f"), list(_scene_fields()))
+def test_every_scene_and_sim_field_changes_the_compiled_model(path, f, scene_base_print):
     base = make_config(SCENE_BASE, fidelity="fast")
-    path = f"{sec}.{f.name}"
-    cfg = make_config({**SCENE_BASE, path: _nudged(getattr(getattr(base, sec), f.name), f)}, fidelity="fast")
+    cfg = make_config({**SCENE_BASE, path: _nudged(_value(base, path), f)}, fidelity="fast")
     got = _model_fingerprint(cfg)
     changed = [k for k, v in scene_base_print.items() if k not in got or got[k].shape != v.shape or (got[k] != v).any()]
     assert changed, f"{path} changes nothing in the compiled model or the reset state"

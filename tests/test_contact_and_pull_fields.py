@@ -26,7 +26,7 @@ def _model(over):
         ("warp.friction", 0.6, lambda m: m.geom_friction[:, 0]),
         ("yarn.friction", 0.6, lambda m: m.geom_friction[:, 0]),
         ("fell.friction", 0.6, lambda m: m.geom_friction[:, 0]),
-        ("sim.contact_solref", 0.003, lambda m: m.geom_solref[:, 0]),
+        ("sim.contact.solref", 0.003, lambda m: m.geom_solref[:, 0]),
         ("sim.noslip_iterations", 5, lambda m: np.array([m.opt.noslip_iterations])),
         ("sim.impratio", 3.0, lambda m: np.array([m.opt.impratio])),
         ("sim.iterations", 40, lambda m: np.array([m.opt.iterations])),

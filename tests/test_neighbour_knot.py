@@ -48,10 +48,12 @@ def test_only_a_scene_built_for_it_has_a_neighbour_knot():
     assert sim.cfg.fell.neighbour_knot_radius < sim.cfg.yarn.radius  # a beaten knot's yarn is flattened
     thin = _sim(**{"fell.neighbour_knot_radius": 0.3e-3})
     assert np.allclose(thin.model.geom_size[thin.neighbour_geoms, 0], 0.3e-3)
-    soft = _sim(**{"fell.neighbour_knot_solref": 0.01, "fell.neighbour_knot_solimp": (0.3, 0.9, 6e-4, 0.5, 2.0)})
+    soft = _sim(
+        **{"fell.neighbour_knot_contact.solref": 0.01, "fell.neighbour_knot_contact.solimp": (0.3, 0.9, 6e-4, 0.5, 2.0)}
+    )
     g, m = soft.neighbour_geoms, soft.model
     assert np.allclose(m.geom_solref[g], [0.01, 1.0]) and np.allclose(m.geom_solimp[g, :3], [0.3, 0.9, 6e-4])
-    assert np.allclose(m.geom_solref[soft.yarn_geoms, 0], soft.cfg.sim.contact_solref)  # the rest stays stiff
+    assert np.allclose(m.geom_solref[soft.yarn_geoms, 0], soft.cfg.sim.contact.solref)  # the rest stays stiff
     assert np.all(m.geom_priority[g] > m.geom_priority[soft.yarn_geoms])  # its values rule yarn contacts
 
 

@@ -68,7 +68,7 @@ def test_a_posed_persian_knot_holds_the_woven_test_and_the_weft_never_enters_the
     # measured at every frame of the insertion and the beat: never deeper than the contact margin
     assert set(placed.depths) >= {"insert", "close", "beat"}
     assert placed.penetration == max(placed.depths[k] for k in ("insert", "close", "beat"))
-    assert placed.penetration <= c.sim.contact_solimp[2]
+    assert placed.penetration <= c.sim.contact.solimp[2]
     assert placed.depths["insert"] == 0.0  # the weft passes the open shed clear of the yarn
     assert placed.weft_height < c.task.seated_height  # it lies on the knot
     assert placed.front == tuple(k for k in range(s.n_warps) if shed_layers(s, 1)[k] < 0)
@@ -114,14 +114,14 @@ def test_a_tied_symmetric_knot_passes_both_tests():
     s.weft_restore()
     woven, placed = run_hold_test("woven", s, **_limits(c))
     assert woven.class_before == "symmetric" and woven.holds, woven.reason
-    assert placed.penetration <= c.sim.contact_solimp[2]
+    assert placed.penetration <= c.sim.contact.solimp[2]
 
 
 def test_a_fast_beat_drives_the_weft_into_the_yarn_and_the_test_says_so():
     """The penetration check can fail: the sley landing at 0.1 m/s instead of weft.beat_speed (0.27 mm measured)."""
     c = _cfg({"weft.beat_speed": 0.1})
     res, placed = run_hold_test("woven", _settled_persian(c), **_limits(c))
-    assert placed.penetration > c.sim.contact_solimp[2]
+    assert placed.penetration > c.sim.contact.solimp[2]
     assert not res.holds and "penetrated" in res.reason
 
 

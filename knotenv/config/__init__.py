@@ -18,7 +18,7 @@ from typing import Any
 
 from knotenv.config.episode import DisturbConfig, StartConfig
 from knotenv.config.scene import FellConfig, WarpConfig, YarnConfig
-from knotenv.config.sim import NOSLIP_PHASES, SimConfig
+from knotenv.config.sim import NOSLIP_PHASES, ContactConfig, SimConfig
 from knotenv.config.task import ACTION_MODES, ActionConfig, TaskConfig
 from knotenv.config.weaver import WeaverConfig
 from knotenv.config.weft import WeftConfig
@@ -94,12 +94,6 @@ def validate(cfg: KnotEnvConfig) -> KnotEnvConfig:
         )
     if y.tail_segments > 0:
         _check_graded_yarn(y)
-    for name, imp in (
-        ("sim.contact_solimp", cfg.sim.contact_solimp),
-        ("fell.neighbour_knot_solimp", cfg.fell.neighbour_knot_solimp),
-    ):
-        if len(imp) != 5:
-            raise ConfigError(f"{name} must have 5 numbers")
     return cfg
 
 
@@ -143,6 +137,7 @@ __all__ = [
     "NOSLIP_PHASES",
     "ActionConfig",
     "ConfigError",
+    "ContactConfig",
     "F",
     "FellConfig",
     "KnotEnvConfig",

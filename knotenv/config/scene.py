@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from knotenv.configtree import F
+from knotenv.config.sim import ContactConfig
+from knotenv.configtree import F, section
 
 
 @dataclass
@@ -165,15 +166,8 @@ class FellConfig:
         "radius of the neighbour knot's yarn, m: the 0.5 mm pile yarn flattened 20 % by its own beat-up (a design "
         "assumption; no source for wool's compression was found)",
     )
-    neighbour_knot_solref: float = F(
-        0.01,
-        1e-4,
-        0.1,
-        "crutch: contact time constant of the yarn on the neighbour knot, s: softer than the scene's 2 ms, so two "
-        "wool yarns can flatten where they share the gap between pairs",
-    )
-    neighbour_knot_solimp: tuple = F(
-        (0.3, 0.9, 0.6e-3, 0.5, 2.0),
-        doc="crutch: contact impedance of the yarn on the neighbour knot: compliant wool on wool, stiffening over 0.6 "
-        "mm",
+    neighbour_knot_contact: ContactConfig = section(
+        lambda: ContactConfig(solref=0.01, solimp=(0.3, 0.9, 0.6e-3, 0.5, 2.0)),
+        doc="crutch: the softness of the yarn on the neighbour knot: a 10 ms time constant, softer than the scene's "
+        "2 ms, stiffening over 0.6 mm, so two wool yarns can flatten where they share the gap between pairs",
     )

@@ -2,11 +2,35 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from knotenv.configtree import F
+from knotenv.configtree import ConfigError, F, section
 
 NOSLIP_PHASES = ("always", "pull")
+
+
+def _check_solimp(path: str, value) -> tuple:
+    ok = isinstance(value, (list, tuple)) and len(value) == 5
+    if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+        raise ConfigError(f"{path}={value!r} must be 5 finite numbers (dmin, dmax, width, midpoint, power)")
+    return tuple(value)
+
+
+@dataclass
+class ContactConfig:
+    """A contact's softness: MuJoCo's solref (time constant, damping ratio 1) and solimp (impedance)."""
+
+    solref: float = F(0.002, 1e-4, 0.1, "contact time constant, s: how fast a penetration is pushed out")
+    solimp: tuple = F(
+        (0.99, 0.9999, 1e-4, 0.5, 2.0),
+        doc="contact impedance (dmin, dmax, width in m, midpoint, power): how stiff the contact is over its width",
+        check=_check_solimp,
+    )
+
+    def mujoco(self) -> tuple[list[float], list[float]]:
+        """The geom's ``solref`` and ``solimp``."""
+        return [self.solref, 1.0], list(self.solimp)
 
 
 @dataclass
@@ -62,17 +86,10 @@ class SimConfig:
         "speed lever: solver tolerance for the early exit; standard 1e-8 (as good as exact), fast 3e-5, where the "
         "knot still verifies at standard's rate",
     )
-    contact_solref: float = F(
-        0.002,
-        1e-4,
-        0.1,
-        "crutch: contact time constant of every yarn contact geom, s: stiff, so the 1 mm yarn cannot pass through the "
-        "1 mm warps",
-    )
-    contact_solimp: tuple = F(
-        (0.99, 0.9999, 1e-4, 0.5, 2.0),
-        doc="crutch: contact impedance of every yarn contact geom: stiff from 0.1 mm of penetration; MuJoCo's default "
-        "lets the yarn pass through a warp",
+    contact: ContactConfig = section(
+        ContactConfig,
+        doc="crutch: the softness of every yarn contact geom: a 2 ms time constant, stiff from 0.1 mm of penetration, "
+        "so the 1 mm yarn cannot pass through the 1 mm warps (MuJoCo's default lets it)",
     )
     noslip_iterations: int = F(
         3,

@@ -25,7 +25,7 @@
 
 The deepest overlap of the weft with the yarn over every frame of steps 2 to 5 is measured (``penetration`` in the
 result, per step in ``depths``); the test fails if it exceeds the contact margin, the width of
-``sim.contact_solimp`` over which the scene's contacts stiffen (0.1 mm): the weft never appears inside the yarn.
+``sim.contact.solimp`` over which the scene's contacts stiffen (0.1 mm): the weft never appears inside the yarn.
 ``locked_penetration`` counts the dents' lift too.
 """
 
@@ -51,7 +51,7 @@ SETTLE_TIME = 0.02  # s: the carrier waits, holding the weft's end, before it le
 @dataclasses.dataclass(frozen=True)
 class WeftPlacement:
     """How the weft came to lie over the knot: the deepest weft–yarn overlap (m) over insertion, closing, beat and
-    lock (the test fails above the contact margin, ``sim.contact_solimp``'s width), the deepest one also counting
+    lock (the test fails above the contact margin, ``sim.contact.solimp``'s width), the deepest one also counting
     the dents' lift (m), the weft's lowest centre height above the fell over the knot's pair (m), the front layer's
     warps, and the sim time used (s)."""
 
@@ -165,7 +165,7 @@ def place_weft(
     over = (pts[:, 0] > xl - c.warp.pitch / 2) & (pts[:, 0] < xr + c.warp.pitch / 2)
     height = float(pts[over, 2].min() - c.fell.z_top) if over.any() else float("nan")
     reason = None
-    limit = c.sim.contact_solimp[2]
+    limit = c.sim.contact.solimp[2]
     if beat_depth > limit:
         reason = f"weft penetrated the yarn by {beat_depth * 1e3:.3f} mm (contact margin {limit * 1e3:.2f} mm)"
     front = tuple(int(k) for k in np.flatnonzero(layer < 0))

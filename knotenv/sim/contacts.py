@@ -13,10 +13,10 @@ the grippiest partner, so the scene sets the mechanism deliberately:
   ``fell.friction`` the yarn–fell one, ``weaver.friction`` the yarn–tool one;
 * yarn geoms have ``priority`` 0, so ``yarn.friction`` is used only where yarn
   touches yarn (both sides equal);
-* all of these geoms carry the stiff contact crutch ``sim.contact_solref`` and
-  ``sim.contact_solimp`` (identical on both sides, so no mixing happens), except the
-  neighbour knot (loom only), whose compliant ``fell.neighbour_knot_solref``/``solimp``
-  rule its contacts with the yarn (its priority is higher) and are averaged with the
+* all of these geoms carry the stiff contact crutch ``sim.contact`` (its ``solref`` and
+  ``solimp``, identical on both sides, so no mixing happens), except the
+  neighbour knot (loom only), whose compliant ``fell.neighbour_knot_contact``
+  rules its contacts with the yarn (its priority is higher) and are averaged with the
   tools' (equal priority).
 """
 
@@ -54,8 +54,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         "carpet": cfg.yarn.friction,  # the neighbour knot is wool too
         "weft": cfg.weft.friction,
     }
-    solref = [cfg.sim.contact_solref, 1.0]
-    solimp = list(cfg.sim.contact_solimp)
+    solref, solimp = cfg.sim.contact.mujoco()
     spec.option.fricmix = mujoco.mjtFricMix.mjFRICMIX_MAX  # the rules this module is written for (MuJoCo's defaults)
     spec.option.solmix = mujoco.mjtSolMix.mjSOLMIX_AVERAGE
     for g in spec.geoms:
@@ -67,6 +66,6 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         g.friction = [mu[role], TORSION, ROLLING]
         g.priority = {"yarn": 0, "weft": 2}.get(role, 1)  # the weft's friction rules its contacts with the warps too
         if role == "carpet":  # the neighbour knot: its own (priority-1) contact softness
-            g.solref, g.solimp = [cfg.fell.neighbour_knot_solref, 1.0], list(cfg.fell.neighbour_knot_solimp)
+            g.solref, g.solimp = cfg.fell.neighbour_knot_contact.mujoco()
         else:
             g.solref, g.solimp = solref, solimp
