@@ -255,9 +255,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     a, p = lc.arm, lc.pile
     bx = spec.worldbody.add_body(name="arm/x_b", pos=[0, -0.03, ARM_Z0], gravcomp=1)
     _servo_joint(bx, "arm/x", SLIDE, [1, 0, 0], damping=1.0)
-    bx.add_geom(
-        type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.drive.mass, rgba=RGBA["mech"]
-    )
+    bx.add_geom(type=BOX, pos=[0, -0.01, 0.03], size=[0.006, 0.006, 0.006], mass=0.5 * a.drive.mass, rgba=RGBA["mech"])
     bz = bx.add_body(name="arm/z_b", gravcomp=1)
     _servo_joint(bz, "arm/z", SLIDE, [0, 0, 1], damping=1.0)
     bz.add_geom(type=BOX, pos=[0, 0.01, 0.0], size=[0.006, 0.01, 0.004], mass=0.5 * a.drive.mass, rgba=RGBA["mech"])
@@ -276,9 +274,7 @@ def add_arm_and_pile_prep(spec, lc: LoomConfig, g: Geometry, palette_size: int):
     drv = bz.add_body(name="pile/driver_b", pos=[0.02, 0.0, 0.01], gravcomp=1)
     jd = _servo_joint(drv, "pile/driver", HINGE, [0, 1, 0], damping=1e-4)
     jd.armature = DRIVER_ARMATURE  # motor and gear inertia
-    drv.add_geom(
-        type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005, rgba=RGBA["mech"]
-    )
+    drv.add_geom(type=CYL, fromto=[0, -0.001, 0, 0, 0.001, 0], size=[GENEVA_CRANK, 0, 0], mass=0.005, rgba=RGBA["mech"])
     drv.add_geom(
         type=CYL,
         fromto=[GENEVA_CRANK, -0.003, 0, GENEVA_CRANK, 0.001, 0],

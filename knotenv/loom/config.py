@@ -39,7 +39,7 @@ class DriveLimits:
 
 @dataclass
 class ForceDriveLimits(DriveLimits):
-    """A servoed axis, as DriveLimits, with its own motor force limit (the heddle's is a torque, the sley's its beat)."""
+    """A servoed axis, as DriveLimits, with its own motor force limit (the heddle has a torque, the sley its beat)."""
 
     force: float = F(20.0, 0.1, 2000.0, "drive force limit, N")
 
