@@ -31,7 +31,7 @@ def _model(over):
         ("sim.impratio", 3.0, lambda m: np.array([m.opt.impratio])),
         ("sim.iterations", 40, lambda m: np.array([m.opt.iterations])),
         ("sim.ls_iterations", 30, lambda m: np.array([m.opt.ls_iterations])),
-        ("yarn.armature", 3e-10, lambda m: m.dof_armature),
+        ("yarn.links.armature", 3e-10, lambda m: m.dof_armature),
     ],
 )
 def test_each_contact_field_reaches_the_model(key, value, read):

@@ -36,7 +36,7 @@ def test_yarn_compiles_with_its_segments_and_real_mass():
     per_joint = 2 if cfg.joint_type == "hinge_pair" else 1
     assert m.njnt == 1 + per_joint * (cfg.segments - 1)  # one free joint + N-1 hinge pairs (or ball joints)
     # 30 mm of 1 mm wool yarn at 650 kg/m³ (fibre 1310 kg/m³, packing ~0.5) weighs 15.3 mg; scaled ×300
-    assert (cfg.length, cfg.radius, cfg.density, cfg.mass_scale) == (0.030, 0.5e-3, 650.0, 300.0)
+    assert (cfg.length, cfg.radius, cfg.density, cfg.links.mass_scale) == (0.030, 0.5e-3, 650.0, 300.0)
     assert m.body_mass[1:].sum() == pytest.approx(15.32e-6 * 300, rel=2e-3)
 
 

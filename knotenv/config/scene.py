@@ -9,6 +9,15 @@ from knotenv.configtree import F, section
 
 
 @dataclass
+class LinkCrutches:
+    """The numerical crutches on the links of a capsule chain (docs/explanation/numerical-crutches.md)."""
+
+    mass_scale: float = F(100.0, 1.0, 1e5, "crutch: link mass multiplier")
+    damping: float = F(2e-4, 0.0, 1.0, "crutch: damping on the joints between links, N·m·s/rad")
+    armature: float = F(1e-8, 0.0, 1e-3, "crutch: rotor inertia on the joints between links, kg·m²")
+
+
+@dataclass
 class WarpConfig:
     """The loom window: target warp pair plus neighbours (thesis §6.1, App. A)."""
 
@@ -43,25 +52,12 @@ class WarpConfig:
         "warp",
     )
     linear_density: float = F(
-        1e-3, 1e-5, 1e-1, "warp mass per length before warp.mass_scale, kg/m: cotton warp of about 1 g/m"
+        1e-3, 1e-5, 1e-1, "warp mass per length before warp.links.mass_scale, kg/m: cotton warp of about 1 g/m"
     )
-    mass_scale: float = F(
-        100.0,
-        1.0,
-        1e4,
-        "crutch: warp link mass multiplier: light links on stiff constraints chatter",
-    )
-    joint_damping: float = F(
-        2e-4,
-        0.0,
-        1.0,
-        "crutch: damping on the warp link joints, N·m·s/rad: a bare chain blows up on its first steps",
-    )
-    armature: float = F(
-        1e-8,
-        0.0,
-        1e-3,
-        "crutch: rotor inertia on the warp joints, kg·m²: steadies the light links with warp.joint_damping",
+    links: LinkCrutches = section(
+        lambda: LinkCrutches(mass_scale=100.0, damping=2e-4, armature=1e-8),
+        doc="crutch: heavier, damped warp links with rotor inertia: light links on stiff constraints chatter, and a "
+        "bare chain blows up on its first steps",
     )
     friction: float = F(
         0.45,
@@ -91,25 +87,11 @@ class YarnConfig:
     density: float = F(
         650.0, 50.0, 3000.0, "bulk density of the yarn, kg/m³: wool fibre (1310 kg/m³) at a packing of about 0.5"
     )
-    mass_scale: float = F(
-        300.0,
-        1.0,
-        1e5,
-        "crutch: yarn mass multiplier, gravity-compensated: a 15 mg yarn is too light for stiff contacts at these "
-        "timesteps",
-    )
-    damping: float = F(
-        2e-6,
-        0.0,
-        1e-2,
-        "crutch: joint damping between yarn segments, N·m·s/rad: keeps released tails from ringing",
-    )
-    armature: float = F(
-        1e-10,
-        0.0,
-        1e-6,
-        "crutch: rotor inertia on the yarn joints, kg·m²: keeps a yarn end squeezed between a warp and a finger from "
-        "blowing the solver up",
+    links: LinkCrutches = section(
+        lambda: LinkCrutches(mass_scale=300.0, damping=2e-6, armature=1e-10),
+        doc="crutch: the yarn's segments, gravity-compensated: a 15 mg yarn is too light for stiff contacts at these "
+        "timesteps; the damping keeps released tails from ringing, the rotor inertia a yarn end squeezed between a "
+        "warp and a finger from blowing the solver up",
     )
     friction: float = F(0.45, 0.05, 2.0, "yarn–yarn sliding friction coefficient: wool on wool")
     self_collision: bool = F(

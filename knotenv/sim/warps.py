@@ -70,7 +70,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4, tension
             collision(g, WARP, SPREADER)
             body.add_site(name=f"w{k}_top", pos=[0, 0, length], size=[2e-4, 0, 0], group=3)
             continue
-        mass = cfg.linear_density * seg * cfg.mass_scale
+        mass = cfg.linear_density * seg * cfg.links.mass_scale
         tens = spec.worldbody.add_body(name=f"w{k}_tensioner", pos=[x, 0.0, cfg.z_bottom])
         tens.add_geom(
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -87,7 +87,7 @@ def build_warps(cfg: WarpConfig, x_offsets=None, timestep: float = 2e-4, tension
         parent = tens
         for s in range(nseg):
             body = parent.add_body(name=f"w{k}_s{s}", pos=[0, 0, 0 if s == 0 else seg])
-            add_bending_hinges(body, f"w{k}_s{s}", "xy", damping=cfg.joint_damping, armature=cfg.armature)
+            add_bending_hinges(body, f"w{k}_s{s}", "xy", damping=cfg.links.damping, armature=cfg.links.armature)
             g = add_capsule_link(
                 body,
                 f"w{k}_g{s}",

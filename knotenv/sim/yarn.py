@@ -47,8 +47,8 @@ def segment_nodes(cfg: YarnConfig) -> np.ndarray:
 
 
 def segment_masses(cfg: YarnConfig) -> np.ndarray:
-    """Scaled mass of each segment (real mass × ``mass_scale``), kg."""
-    return cfg.density * math.pi * cfg.radius**2 * segment_lengths(cfg) * cfg.mass_scale
+    """Scaled mass of each segment (real mass × ``links.mass_scale``), kg."""
+    return cfg.density * math.pi * cfg.radius**2 * segment_lengths(cfg) * cfg.links.mass_scale
 
 
 def build_yarn(cfg: YarnConfig, center=(0.0, 0.0, 0.0), yaw: float = 0.0) -> mujoco.MjSpec:
@@ -101,7 +101,7 @@ def _add_joint(body, i: int, k: float, cfg: YarnConfig):
     The segment lies along its body's x axis, so the hinges about y and z bend it and only the twist
     about the yarn's own axis is lost; a round yarn's twist does not change its centre line.
     """
-    kw = dict(stiffness=k, damping=cfg.damping, armature=cfg.armature)
+    kw = dict(stiffness=k, damping=cfg.links.damping, armature=cfg.links.armature)
     if cfg.joint_type == "ball":
         body.add_joint(name=f"yj{i}", type=mujoco.mjtJoint.mjJNT_BALL, **kw)
         return
