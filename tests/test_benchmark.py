@@ -82,14 +82,13 @@ def test_budget_overrides_name_their_own_results():
     from knotenv.benchmark import budgets
     from knotenv.benchmark.__main__ import with_overrides
 
-    ns = argparse.Namespace(randomize=2, demos="10,100", seeds=1, eval_episodes=None)
+    ns = argparse.Namespace(randomize=2, fidelity="fast", demos="10,100", seeds=1, eval_episodes=None)
     b, tag = with_overrides(budgets.get("full"), ns)
-    assert (b.randomize, b.bc_demos, b.seeds, b.eval_episodes) == (2, (10, 100), (0,), 200)
-    assert tag == "_L2_demos10-100_seeds1"
-    assert with_overrides(
-        budgets.get("full"), argparse.Namespace(randomize=None, demos=None, seeds=None, eval_episodes=None)
-    ) == (budgets.get("full"), "")
-    for bad in ({"demos": "ten"}, {"demos": "0"}, {"seeds": 0}, {"randomize": 7}):
+    assert (b.randomize, b.fidelity, b.bc_demos, b.seeds, b.eval_episodes) == (2, "fast", (10, 100), (0,), 200)
+    assert tag == "_L2_fast_demos10-100_seeds1"
+    none = argparse.Namespace(randomize=None, fidelity=None, demos=None, seeds=None, eval_episodes=None)
+    assert with_overrides(budgets.get("full"), none) == (budgets.get("full"), "")
+    for bad in ({"demos": "ten"}, {"demos": "0"}, {"seeds": 0}, {"randomize": 7}, {"fidelity": "exact"}):
         with pytest.raises(ValueError):
             with_overrides(budgets.get("full"), argparse.Namespace(**{**vars(ns), **bad}))
 
@@ -105,3 +104,22 @@ def test_teacher_rows_only_where_the_observation_is_noisy():
     level3 = rows.suite_rows("symmetric", dataclasses.replace(full, randomize=3))
     teacher = [r for r in level3 if r.name.startswith("bc-teacher")]
     assert [r.demos for r in teacher] == list(full.bc_demos) and all(r.privileged and r.sigma > 0 for r in teacher)
+
+
+def test_teacher_row_trains_a_history_student_at_level_3(tmp_path):
+    import gymnasium as gym
+
+    from knotenv.policies.loading import load_policy
+
+    work = tmp_path / "l3"
+    argv = ["--budget", "smoke", "--randomize", "3", "--rows", "bc-teacher-1", "--seeds", "1", "--work", str(work)]
+    assert bench_main(argv) == 0
+    student = work / "bc-teacher-1_s0"
+    assert json.loads((student / "policy_meta.json").read_text())["obs_history"] == 4
+    with np.load(work / "demos" / "teacher_sigma0.02_s0_n2.npz") as z:
+        assert z["clean_obs"].shape == z["obs"].shape and not np.array_equal(z["clean_obs"], z["obs"])
+    env = gym.make("knotenv/SymmetricKnot-v0", randomize=3, fidelity="fast")
+    policy = load_policy(str(student / "model.zip"), env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, episode_start=np.array([True]))
+    assert policy.history.k == 4 and env.action_space.contains(action)

@@ -36,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="where the table goes (default docs/results for full, the work folder for smoke)")
     p.add_argument("--rows", help="comma-separated row names to run (default all)")
     p.add_argument("--randomize", type=int, help="override the budget's randomization level")
+    p.add_argument("--fidelity", help="override the budget's fidelity (standard or fast)")
     p.add_argument("--demos", help="override the budget's demo counts, e.g. 100 or 10,100")
     p.add_argument("--seeds", type=int, help="override the budget's number of training seeds (0, 1, ...)")
     p.add_argument("--eval-episodes", type=int, help="override the budget's evaluation episodes per policy")
@@ -90,6 +91,10 @@ def with_overrides(budget: budgets.Budget, args) -> tuple[budgets.Budget, str]:
         if args.randomize not in (0, 1, 2, 3):
             raise ValueError(f"--randomize {args.randomize} is not allowed; choose 0, 1, 2 or 3")
         over["randomize"], tag = args.randomize, f"{tag}_L{args.randomize}"
+    if args.fidelity is not None:
+        if args.fidelity not in ("standard", "fast"):
+            raise ValueError(f"--fidelity {args.fidelity!r} is not allowed; choose standard or fast")
+        over["fidelity"], tag = args.fidelity, f"{tag}_{args.fidelity}"
     if args.demos:
         try:
             demos = tuple(int(x) for x in args.demos.split(","))

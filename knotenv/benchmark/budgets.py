@@ -24,6 +24,8 @@ class Budget:
     bc_epochs: int
     bc_batch_size: int
     bc_learning_rate: float
+    bc_history: int  # bc-teacher rows: observations in the student's window (averages level 3's tracker noise)
+    bc_noise_passes: int  # bc-teacher rows: copies of the demos, each with a fresh draw of the tracker noise
     residual_steps: int
     residual_scale: float  # reached at the end of training, from 0 (residual.scale_start)
     env: dict = field(default_factory=dict)  # KnotEnvConfig overrides
@@ -43,6 +45,8 @@ FULL = Budget(
     bc_epochs=200,  # issue 41's probe: 256-256 ReLU, Adam 1e-3, 200 epochs of MSE
     bc_batch_size=256,
     bc_learning_rate=1e-3,
+    bc_history=4,  # 4 and 8 tied 36/40 and 32/40 at level 3 (fast, 100 demos); 1 tied 13/40
+    bc_noise_passes=10,  # with bc_epochs // bc_noise_passes epochs: the same number of gradient steps
     residual_steps=80_000,
     residual_scale=0.05,
 )

@@ -10,7 +10,8 @@ Rows of the symmetric suite:
 * ``bc-clean-N`` / ``bc-dart-N``: behaviour cloning from N scripted demos, without and with DART noise
   (knotenv/learning/bc.py; the demos of N are the first N of the largest budget's, per seed);
 * ``bc-teacher-N`` (level 3 only): DART demos labelled by the script reading the noise-free observation
-  (:class:`knotenv.learning.dart.PrivilegedExpert`), cloned from the noisy observation the env emits;
+  (:class:`knotenv.learning.dart.PrivilegedExpert`), cloned from windows of ``bc_history`` observations with
+  fresh tracker noise per pass (:mod:`knotenv.learning.distill`);
 * ``residual-ppo``: residual PPO on the script with a residual scale annealed from 0 (``residual.scale_start``).
 
 PPO from scratch on the ladder's rungs and PPO with the reverse curriculum train with their own commands
@@ -28,7 +29,8 @@ import numpy as np
 from knotenv.benchmark.budgets import Budget
 from knotenv.eval.harness import evaluate_policy
 from knotenv.knots import catalog
-from knotenv.learning import bc, dart
+from knotenv.learning import bc, dart, distill
+from knotenv.policies.history import history_space
 
 DEMO_SEED = 50_000  # demo seeds of training seed s: DEMO_SEED + 100_000 * s + i (disjoint from the evaluation's)
 
@@ -65,7 +67,10 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path, privileged: bool
     path = work / "demos" / f"{'teacher_' if privileged else ''}sigma{sigma:g}_s{seed}_n{n}.npz"
     if path.is_file():
         with np.load(path) as z:
-            return dart.Demos(z["obs"], z["actions"], z["lengths"], z["successes"], z["seeds"], {"sigma": sigma})
+            clean = z["clean_obs"] if "clean_obs" in z else None
+            return dart.Demos(
+                z["obs"], z["actions"], z["lengths"], z["successes"], z["seeds"], {"sigma": sigma}, 0.0, clean
+            )
     d = dart.collect(
         n,
         sigma,
@@ -80,7 +85,8 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path, privileged: bool
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez(tmp, obs=d.obs, actions=d.actions, lengths=d.episode_lengths, successes=d.successes, seeds=d.seeds)
+    arrays = {"obs": d.obs, "actions": d.actions, "lengths": d.episode_lengths, "successes": d.successes}
+    np.savez(tmp, seeds=d.seeds, **arrays, **({} if d.clean_obs is None else {"clean_obs": d.clean_obs}))
     tmp.replace(path)
     return d
 
@@ -88,22 +94,29 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path, privileged: bool
 def _bc(row: Row, budget: Budget, seed: int, work: Path) -> dict:
     import gymnasium as gym
 
-    demos = _demos(budget, row.sigma, seed, work, row.privileged).first(row.demos)
+    demos = played = _demos(budget, row.sigma, seed, work, row.privileged).first(row.demos)
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity=budget.fidelity, config=dict(budget.env) or None)
+    space, epochs, meta = env.observation_space, budget.bc_epochs, {}
+    if row.privileged:  # the student: fresh tracker noise per pass, a window of observations
+        u, passes = env.unwrapped, budget.bc_noise_passes
+        sigma_mm = u.cfg.disturb.keypoint_noise * 1e3
+        demos = distill.noisy_history_demos(demos, u.obs_layout, sigma_mm, budget.bc_history, passes, seed)
+        space, epochs = history_space(space, budget.bc_history), max(1, budget.bc_epochs // passes)
+        meta = {"obs_history": budget.bc_history}
     cfg = bc.BCConfig(
-        epochs=budget.bc_epochs,
+        epochs=epochs,
         learning_rate=budget.bc_learning_rate,
         batch_size=budget.bc_batch_size,
         log_std_init=float(np.log(max(row.sigma, 0.02))),
         seed=seed,
     )
-    model, vn, info = bc.clone(demos, env.observation_space, env.action_space, cfg)
-    path = bc.save(model, vn, work / f"{row.name}_s{seed}", {"demos": demos.summary()})
+    model, vn, info = bc.clone(demos, space, env.action_space, cfg)
+    path = bc.save(model, vn, work / f"{row.name}_s{seed}", {"demos": demos.summary(), **meta})
     return {
         "policy": str(path),
-        "env_steps": int(demos.episode_lengths.sum()),
-        "demos": demos.episodes,
-        "script_successes_in_demos": int(demos.successes.sum()),
+        "env_steps": int(played.episode_lengths.sum()),  # the demos' steps as played (not their noisy copies)
+        "demos": played.episodes,
+        "script_successes_in_demos": int(played.successes.sum()),
         "fit_mse": info["final_mse"],
     }
 

@@ -47,11 +47,7 @@ class Disturbance:
 
     def noisy_keypoints(self, obs: np.ndarray, layout: dict[str, slice]) -> None:
         """Add the tracker noise to the keypoint fields of the state vector ``obs`` (in place, mm)."""
-        if self.sigma_mm <= 0.0:
-            return
-        for name in KEYPOINT_FIELDS:
-            s = layout[name]
-            obs[s] += self.rng.normal(0.0, self.sigma_mm, s.stop - s.start).astype(np.float32)
+        add_keypoint_noise(obs, layout, self.sigma_mm, self.rng)
 
     def slip(self, sim, flags) -> None:
         """After a step: each grasp that has just closed slips with probability ``slip_prob``."""
@@ -70,6 +66,16 @@ class Disturbance:
         """Set the delay FIFO (from :meth:`state`) and the grasp flags seen last."""
         self.queue = deque(np.array(q, dtype=float) for q in queue)
         self._was_on = [bool(f) for f in flags[: len(self._grasps)]]
+
+
+def add_keypoint_noise(obs: np.ndarray, layout: dict[str, slice], sigma_mm: float, rng: np.random.Generator) -> None:
+    """Add N(0, ``sigma_mm``²) to every keypoint coordinate of ``obs`` (in place; one state vector, or a batch of
+    them along the leading axes), each field in ``KEYPOINT_FIELDS`` order: the tracker noise of level 3."""
+    if sigma_mm <= 0.0:
+        return
+    for name in KEYPOINT_FIELDS:
+        s = layout[name]
+        obs[..., s] += rng.normal(0.0, sigma_mm, (*obs.shape[:-1], s.stop - s.start)).astype(np.float32)
 
 
 def slip_anchor(model, eq_id: int, end_site: int, distance: float) -> float:

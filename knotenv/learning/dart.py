@@ -117,8 +117,10 @@ class PrivilegedExpert:
     def __init__(self, expert, env: gym.Env):
         self.expert, self.env = expert, env.unwrapped
         self.name = f"privileged-{getattr(expert, 'name', 'expert')}"
+        self.clean: list[np.ndarray] = []  # per step of the current episode, the observation the teacher read
 
     def reset(self) -> None:
+        self.clean = []
         if hasattr(self.expert, "reset"):
             self.expert.reset()
 
@@ -128,6 +130,7 @@ class PrivilegedExpert:
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         clean = self.env.clean_obs if self.env.clean_obs is not None else obs
+        self.clean.append(np.array(clean, dtype=np.float32))
         return self.expert.predict(clean, state=state, episode_start=episode_start, deterministic=deterministic)
 
 
@@ -142,6 +145,7 @@ class Demos:
     seeds: np.ndarray  # (episodes,) int
     settings: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    clean_obs: np.ndarray | None = None  # (steps, obs_dim): what a privileged teacher read (None otherwise)
 
     @property
     def episodes(self) -> int:
@@ -160,6 +164,7 @@ class Demos:
             self.seeds[:n],
             {**self.settings, "episodes": n},
             self.wall_s,
+            None if self.clean_obs is None else self.clean_obs[:steps],
         )
 
     def summary(self) -> dict:
@@ -172,8 +177,8 @@ class Demos:
         }
 
 
-def _play(args) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
-    """One worker's share: (seed, obs, labels, success) per episode."""
+def _play(args) -> list[tuple]:
+    """One worker's share: (seed, obs, labels, success, clean obs or None) per episode."""
     env_id, expert, seeds, sigma, randomize, fidelity, config, threads, privileged = args
     import torch
 
@@ -182,12 +187,13 @@ def _play(args) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
     torch.set_num_threads(threads)
     env = gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
     try:
-        teacher = load_policy(expert, env)
-        policy = NoisyExpert(PrivilegedExpert(teacher, env) if privileged else teacher, sigma)
+        teacher = PrivilegedExpert(load_policy(expert, env), env) if privileged else load_policy(expert, env)
+        policy = NoisyExpert(teacher, sigma)
         out = []
         for s in seeds:
             ep = run_episode(env, policy, int(s))
-            out.append((int(s), np.stack(policy.obs), np.stack(policy.labels), ep.success))
+            clean = np.stack(teacher.clean) if privileged else None
+            out.append((int(s), np.stack(policy.obs), np.stack(policy.labels), ep.success, clean))
         return out
     finally:
         env.close()
@@ -245,6 +251,7 @@ def collect(
             "privileged": bool(privileged),
         },
         wall_s=time.perf_counter() - t0,
+        clean_obs=np.concatenate([r[4] for r in rows]) if privileged else None,
     )
 
 

@@ -17,6 +17,8 @@ Next to a zip may sit
   takes the env's observations as they are; in a state env (the evaluation
   harness) it renders them itself from that env (:mod:`knotenv.envs.pixels`),
   so every policy is evaluated on the same env and the same physics.
+* with ``"obs_history": k`` in the meta, the model sees the last ``k`` state observations concatenated, oldest
+  first (:mod:`knotenv.policies.history`); the loaded policy keeps that window itself.
 
 Stable-Baselines3 is imported only when a zip is loaded (it pulls in torch).
 """
@@ -33,6 +35,7 @@ import numpy as np
 
 from knotenv.knots import catalog
 from knotenv.policies.base import RANDOM, RandomPolicy
+from knotenv.policies.history import ObservationHistory, check_history, history_space
 
 
 def builtin_names() -> list[str]:
@@ -91,7 +94,9 @@ class _SpacesEnv(gym.Env):
 class LoadedPolicy:
     """An SB3 model plus optional observation normalization and residual base policy."""
 
-    def __init__(self, model, name: str, obs_norm=None, base=None, scale: float = 1.0, pixels=None, env=None):
+    def __init__(
+        self, model, name: str, obs_norm=None, base=None, scale: float = 1.0, pixels=None, env=None, history=None
+    ):
         self.model = model
         self.name = name
         self.obs_norm = obs_norm
@@ -99,10 +104,13 @@ class LoadedPolicy:
         self.scale = float(scale)
         self.pixels = pixels  # a PixelObservations rendering for the model from a state env, or None
         self.env = env
+        self.history = history  # an ObservationHistory when the model sees the last k state observations
         self._fresh = True
 
     def reset(self):
         self._fresh = True
+        if self.history is not None:
+            self.history.reset()
         if self.base is not None and hasattr(self.base, "reset"):
             self.base.reset()
 
@@ -124,6 +132,10 @@ class LoadedPolicy:
 
             return obs, state_part(self.env, obs)
         raw = np.asarray(obs, dtype=np.float32)
+        if self.history is not None:
+            start = self._fresh or (episode_start is not None and bool(np.asarray(episode_start).ravel()[0]))
+            self._fresh = False
+            return self.history(raw, start), raw
         return raw, raw
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
@@ -167,12 +179,17 @@ def _load_zip(spec: str, env, seed: int) -> LoadedPolicy:
     model = _load_sb3(path)
     meta = _read_meta(_sidecar(path, "policy_meta.json"))
     pixels = _policy_pixels(meta, env)
+    k = check_history(meta.get("obs_history", 1))
+    history = ObservationHistory(k) if k > 1 else None
+    if history is not None and pixels is not None:
+        raise ValueError(f"policy_meta.json next to {spec}: obs_history applies to state observations only")
     obs_norm = None
     norm_path = _sidecar(path, "vecnormalize.pkl")
     if norm_path is not None:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        spaces = (env.observation_space if pixels is None else pixels.observation_space, env.action_space)
+        space = env.observation_space if pixels is None else pixels.observation_space
+        spaces = (space if history is None else history_space(space, k), env.action_space)
         obs_norm = VecNormalize.load(str(norm_path), DummyVecEnv([lambda: _SpacesEnv(*spaces)]))
         obs_norm.training = False
         obs_norm.norm_reward = False
@@ -190,7 +207,7 @@ def _load_zip(spec: str, env, seed: int) -> LoadedPolicy:
             )
         base = load_policy(residual["base"], env, seed)
         scale = float(residual["scale"])
-    return LoadedPolicy(model, spec, obs_norm=obs_norm, base=base, scale=scale, pixels=pixels, env=env)
+    return LoadedPolicy(model, spec, obs_norm=obs_norm, base=base, scale=scale, pixels=pixels, env=env, history=history)
 
 
 def _policy_pixels(meta: dict[str, Any], env):
