@@ -342,6 +342,10 @@ class AsymmetricKnotPolicy(ScriptedKnotPolicy):
     # a longer cinch than the symmetric knot's: fast, level 1, seeds 10000-10039, knots looser than task.max_gap
     # 4/40 at 0.15 s, 1/40 at 0.3 s (the knot takes 0.15 s longer)
     cinch_time = 0.3
+    # The drop's check (wrapped_event: each end at least WRAPPED turns round its warp) never holds for the right
+    # end, whose half turn behind the right warp reads about -0.2 turns after the drop, so the plan always re-does
+    # legs_back .. drop twice (1.28 s of its 3.53 s knot time). The repeats tie better: fast, level 1, seeds
+    # 10000-10019, 16/20 verified with them and 11/20 with the check off (3 unstable, 4 weft overlaps, 2 loose).
 
     def plan(self) -> list[Phase]:
         w = self.cfg.weaver
