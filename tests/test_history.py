@@ -61,3 +61,25 @@ def test_student_data_needs_the_teachers_observations():
     )
     with pytest.raises(ValueError, match="clean observations"):
         noisy_history_demos(d, _layout(), 0.7, history=4, passes=2)
+
+
+def test_dagger_labels_the_students_states_with_the_teachers_actions():
+    import gymnasium as gym
+
+    from knotenv.learning.distill import concat, dagger_demos
+    from knotenv.policies.loading import load_policy
+
+    cfg = {"task.time_limit": 0.5}
+    kw = {"env_id": "knotenv/SymmetricKnot-v0", "expert": "scripted-symmetric", "randomize": 3, "fidelity": "fast"}
+    d = dagger_demos("random", 2, 70_000, config=cfg, **kw)
+    assert d.episodes == 2 and len(d.obs) == d.episode_lengths.sum() == len(d.actions)
+    assert np.array_equal(d.obs, d.clean_obs) and np.all(np.abs(d.actions) <= 1.0)
+    env = gym.make(kw["env_id"], randomize=3, fidelity="fast", config=cfg)
+    env.reset(seed=70_000)
+    script = load_policy("scripted-symmetric", env)
+    script.reset()
+    first, _ = script.predict(env.unwrapped.clean_obs, episode_start=np.array([True]))
+    assert np.allclose(d.actions[0], np.clip(first, -1, 1))  # the teacher's action from the true first state
+    assert np.array_equal(d.clean_obs[0], env.unwrapped.clean_obs)
+    both = concat([d, d])
+    assert both.episodes == 4 and np.array_equal(both.clean_obs[len(d.obs) :], d.clean_obs)

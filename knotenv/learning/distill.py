@@ -9,16 +9,23 @@ trained on one fixed draw of it learns that draw. So the student is trained on
 * ``passes`` copies of the demos, each with its own fresh draw of the tracker noise on the clean observations
   (:func:`knotenv.envs.disturb.add_keypoint_noise`, the env's own noise model);
 * windows of the last ``history`` observations (:func:`knotenv.policies.history.stack_episodes`), which the
-  loaded policy rebuilds at run time, so it can average the noise over steps.
+  loaded policy rebuilds at run time, so it can average the noise over steps;
+* optionally, DAgger rounds (Ross et al. 2011): the student plays, the teacher labels the states the student
+  visits (:func:`dagger_demos`), and the student is trained again on all the data so far.
 """
 
 from __future__ import annotations
 
+import time
+
+import gymnasium as gym
 import numpy as np
 
 from knotenv.envs.disturb import add_keypoint_noise
-from knotenv.learning.dart import Demos
+from knotenv.eval.episode import run_episode
+from knotenv.learning.dart import Demos, PrivilegedExpert
 from knotenv.policies.history import check_history, stack_episodes
+from knotenv.policies.loading import load_policy
 
 NOISE_STREAM = 0x5EED  # mixed into the training seed for the re-drawn tracker noise
 
@@ -49,4 +56,84 @@ def noisy_history_demos(
     )
 
 
-__all__ = ["noisy_history_demos"]
+class Relabeller:
+    """Plays ``student``; per step keeps the privileged teacher's (clipped) action from the noise-free
+    observation, which the teacher records (DAgger's labels of the student's own states)."""
+
+    def __init__(self, student, teacher: PrivilegedExpert):
+        self.student, self.teacher = student, teacher
+        self.name = f"dagger-{getattr(student, 'name', 'student')}"
+        self.labels: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self.labels = []
+        for p in (self.student, self.teacher):
+            if hasattr(p, "reset"):
+                p.reset()
+
+    def seed_episode(self, episode_seed: int) -> None:
+        for p in (self.student, self.teacher):
+            if hasattr(p, "seed_episode"):
+                p.seed_episode(episode_seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        label, _ = self.teacher.predict(obs, episode_start=episode_start, deterministic=True)
+        self.labels.append(np.clip(np.asarray(label, dtype=np.float32), -1.0, 1.0))
+        return self.student.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+
+
+def dagger_demos(
+    student: str,
+    episodes: int,
+    seed: int,
+    *,
+    env_id: str,
+    expert: str,
+    randomize: int,
+    fidelity: str,
+    config: dict | None = None,
+) -> Demos:
+    """``episodes`` episodes of the ``student`` policy (seeds ``seed, seed+1, ...``), labelled by the privileged
+    ``expert``: the clean observations and the teacher's actions, as :func:`noisy_history_demos` takes them."""
+    t0 = time.perf_counter()
+    env = gym.make(env_id, randomize=randomize, fidelity=fidelity, config=config)
+    try:
+        teacher = PrivilegedExpert(load_policy(expert, env), env)
+        policy = Relabeller(load_policy(student, env), teacher)
+        clean, labels, lengths, wins = [], [], [], []
+        for s in range(seed, seed + episodes):
+            ep = run_episode(env, policy, s)
+            clean.append(np.stack(teacher.clean))
+            labels.append(np.stack(policy.labels))
+            lengths.append(len(policy.labels))
+            wins.append(ep.success)
+    finally:
+        env.close()
+    obs = np.concatenate(clean)
+    return Demos(
+        obs=obs,
+        actions=np.concatenate(labels),
+        episode_lengths=np.array(lengths),
+        successes=np.array(wins, dtype=bool),  # the student's own successes while it was relabelled
+        seeds=np.arange(seed, seed + episodes),
+        settings={"student": student, "expert": expert, "seed": seed, "randomize": randomize, "fidelity": fidelity},
+        wall_s=time.perf_counter() - t0,
+        clean_obs=obs,
+    )
+
+
+def concat(parts: list[Demos]) -> Demos:
+    """Demos of several collections, end to end (each keeps its clean observations)."""
+    return Demos(
+        obs=np.concatenate([d.obs for d in parts]),
+        actions=np.concatenate([d.actions for d in parts]),
+        episode_lengths=np.concatenate([d.episode_lengths for d in parts]),
+        successes=np.concatenate([d.successes for d in parts]),
+        seeds=np.concatenate([d.seeds for d in parts]),
+        settings={**parts[0].settings, "collections": len(parts)},
+        wall_s=sum(d.wall_s for d in parts),
+        clean_obs=None if any(d.clean_obs is None for d in parts) else np.concatenate([d.clean_obs for d in parts]),
+    )
+
+
+__all__ = ["Relabeller", "concat", "dagger_demos", "noisy_history_demos"]
