@@ -1,19 +1,20 @@
-# Residual PPO on the scripted Persian (asymmetric) knot, level 1, fast fidelity: a short run that trains in
-# about 25 min on one core and is judged with the woven hold test, like the scripted knot it corrects.
+# Residual PPO on the scripted Persian (asymmetric) knot, level 1, fast fidelity: a short run, about 20 min of
+# one core's time (1146 CPU-s measured), judged with the woven hold test like the scripted knot it corrects.
 #   python train.py --config configs/ppo_residual_persian.yaml --run-dir runs/ppo_residual_persian
 # The table beside the scripted knot, on the same seeds (docs/results.md, "Persian residual"):
 #   python -m knotenv.cli.evaluate --env knotenv/AsymmetricKnot-v0 --policy runs/ppo_residual_persian/model.zip \
-#       --policy scripted-asymmetric --episodes 50 --seed 10000 --randomize 1 --fidelity fast --ray --workers 2 \
+#       --policy scripted-asymmetric --episodes 50 --seed 10000 --randomize 1 --fidelity fast \
 #       --json docs/results/persian_residual_L1_fast.json
-# The residual scale starts at 0 and grows to 0.05 over the run: a residual that explores at full scale from the
-# first step breaks the base's knot (knotenv.training.config, residual.scale_start).
+# (the run's own final evaluation, section final_eval, plays the same 50 episodes into its eval.json).
+# The residual scale starts at 0 and grows to 0.05 over the first half of the run: a residual that explores at
+# full scale from the first step breaks the base's knot (knotenv.training.config, residual.scale_start).
 train:
   algo: ppo
   mode: residual
   env_id: knotenv/AsymmetricKnot-v0
   randomize: 1
   fidelity: fast
-  total_timesteps: 150000   # about 410 episodes of 362 steps; about 150 env steps/s on one core
+  total_timesteps: 150000   # about 410 episodes of 362 steps; about 130 env steps per CPU-second
   n_envs: 1
   vec_env: dummy
   seed: 0
