@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from knotenv.config import make_config
+from knotenv.configtree import ConfigError
 from knotenv.knots import catalog
 from knotenv.knots.hold_tests import (
     hold_test_plan,
@@ -151,6 +152,22 @@ def test_the_beat_up_force_sets_each_dents_force_and_how_far_the_weft_comes_down
 def test_each_weft_field_reaches_the_model(field, value, read):
     base, changed = Simulator(_cfg()), Simulator(_cfg({field: value}))
     assert read(changed) != pytest.approx(read(base))
+
+
+def test_the_dents_take_the_wefts_friction_unless_given_their_own():
+    """weft.dent_friction: -1 leaves the sley's dents on weft.friction; a value of their own rules their contacts
+    with the weft (a higher contact priority than the weft's)."""
+
+    def dents(s):
+        g = [i for i in range(s.model.ngeom) if "dent" in s.model.geom(i).name]
+        return s.model.geom_friction[g, 0], s.model.geom_priority[g], s.model.geom_priority[s.weft.geoms[0]]
+
+    mu, prio, weft_prio = dents(Simulator(_cfg({"weft.friction": 0.8})))
+    assert len(mu) > 0 and np.allclose(mu, 0.8) and np.all(prio > weft_prio)
+    mu, _, _ = dents(Simulator(_cfg({"weft.friction": 0.8, "weft.dent_friction": 0.3})))
+    assert np.allclose(mu, 0.3)
+    with pytest.raises(ConfigError, match="dent_friction"):
+        _cfg({"weft.dent_friction": -0.5})
 
 
 def test_the_weft_spans_the_window_beyond_its_outer_warps():

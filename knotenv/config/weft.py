@@ -11,7 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from knotenv.configtree import F
+from knotenv.configtree import ConfigError, F
+
+
+def _dent_friction(path: str, value):
+    """-1 (the weft's own friction) or a friction coefficient in [0, 2]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (value == -1 or 0.0 <= value <= 2.0):
+        raise ConfigError(f"{path}={value!r} is not allowed; give -1 (weft.friction) or a number in [0, 2]")
+    return float(value)
 
 
 @dataclass
@@ -57,6 +64,13 @@ class WeftConfig:
         0.0,
         2.0,
         "friction of the weft on the pile yarn and on the warps (cotton on wool and on cotton, 0.3-0.6)",
+    )
+    dent_friction: float = F(
+        -1.0,
+        doc="friction of the sley's dents on the weft they press, -1 = weft.friction (steel reed on cotton is "
+        "about 0.3): at weft.friction 0.8 dents that grip the weft as hard drive the beat unstable (fast, level 0), "
+        "and with 0.3 the Persian knot holds there (docs/explanation/hold-tests.md)",
+        check=_dent_friction,
     )
     beat_force_per_width: float = F(
         333.0,

@@ -36,6 +36,7 @@ ROLE_OF_PREFIX = {
     "fell/": "fell",
     "weaver/": "weaver",
     "carpet/": "carpet",
+    "weft/dent": "sley",  # the sley's dents (built with the weft, so before "weft/")
     "weft/": "weft",
 }
 
@@ -53,6 +54,7 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         "weaver": cfg.weaver.friction,
         "carpet": cfg.yarn.friction,  # the neighbour knot is wool too
         "weft": cfg.weft.friction,
+        "sley": cfg.weft.friction if cfg.weft.dent_friction < 0 else cfg.weft.dent_friction,
     }
     solref, solimp = cfg.sim.contact.mujoco()
     spec.option.fricmix = mujoco.mjtFricMix.mjFRICMIX_MAX  # the rules this module is written for (MuJoCo's defaults)
@@ -64,7 +66,8 @@ def apply_contact_params(spec: mujoco.MjSpec, cfg: KnotEnvConfig) -> None:
         if role is None:
             raise ValueError(f"colliding geom {g.name!r} has no contact role (prefix one of {list(ROLE_OF_PREFIX)})")
         g.friction = [mu[role], TORSION, ROLLING]
-        g.priority = {"yarn": 0, "weft": 2}.get(role, 1)  # the weft's friction rules its contacts with the warps too
+        # the weft's friction rules its contacts with the warps too; the dents' their contacts with the weft
+        g.priority = {"yarn": 0, "weft": 2, "sley": 3}.get(role, 1)
         if role == "carpet":  # the neighbour knot: its own (priority-1) contact softness
             g.solref, g.solimp = cfg.fell.neighbour_knot_contact.mujoco()
         else:
