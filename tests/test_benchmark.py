@@ -104,6 +104,9 @@ def test_teacher_rows_only_where_the_observation_is_noisy():
     level3 = rows.suite_rows("symmetric", dataclasses.replace(full, randomize=3))
     teacher = [r for r in level3 if r.name.startswith("bc-teacher")]
     assert [r.demos for r in teacher] == list(full.bc_demos) and all(r.privileged and r.sigma > 0 for r in teacher)
+    dagger = [r for r in level3 if r.name.startswith("bc-dagger")]
+    assert [r.demos for r in dagger] == list(full.bc_demos) and all(r.privileged and r.dagger_rounds for r in dagger)
+    assert not any(r.name.startswith("bc-dagger") for r in rows.suite_rows("symmetric", full))
 
 
 def test_teacher_row_trains_a_history_student_at_level_3(tmp_path):
@@ -112,10 +115,16 @@ def test_teacher_row_trains_a_history_student_at_level_3(tmp_path):
     from knotenv.policies.loading import load_policy
 
     work = tmp_path / "l3"
-    argv = ["--budget", "smoke", "--randomize", "3", "--rows", "bc-teacher-1", "--seeds", "1", "--work", str(work)]
+    rows = "bc-teacher-1,bc-dagger-1"
+    argv = ["--budget", "smoke", "--randomize", "3", "--rows", rows, "--seeds", "1", "--work", str(work)]
     assert bench_main(argv) == 0
     student = work / "bc-teacher-1_s0"
     assert json.loads((student / "policy_meta.json").read_text())["obs_history"] == 4
+    teacher = json.loads((work / "results" / "bc-teacher-1_s0.json").read_text())
+    dagger = json.loads((work / "results" / "bc-dagger-1_s0.json").read_text())
+    assert len(dagger["dagger_student_successes"]) == 1 and dagger["dagger_steps"] > 0  # one round, one episode
+    assert dagger["env_steps"] == teacher["env_steps"] + dagger["dagger_steps"]
+    assert json.loads((work / "bc-dagger-1_s0" / "policy_meta.json").read_text())["demos"]["collections"] == 2
     with np.load(work / "demos" / "teacher_sigma0.02_s0_n2.npz") as z:
         assert z["clean_obs"].shape == z["obs"].shape and not np.array_equal(z["clean_obs"], z["obs"])
     env = gym.make("knotenv/SymmetricKnot-v0", randomize=3, fidelity="fast")

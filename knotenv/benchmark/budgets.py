@@ -26,6 +26,7 @@ class Budget:
     bc_learning_rate: float
     bc_history: int  # bc-teacher rows: observations in the student's window (averages level 3's tracker noise)
     bc_noise_passes: int  # bc-teacher rows: copies of the demos, each with a fresh draw of the tracker noise
+    bc_dagger_episodes: int  # bc-dagger rows: student episodes the teacher relabels in each DAgger round
     residual_steps: int
     residual_scale: float  # reached at the end of training, from 0 (residual.scale_start)
     env: dict = field(default_factory=dict)  # KnotEnvConfig overrides
@@ -47,6 +48,7 @@ FULL = Budget(
     bc_learning_rate=1e-3,
     bc_history=4,  # 4 and 8 tied 36/40 and 32/40 at level 3 (fast, 100 demos); 1 tied 13/40
     bc_noise_passes=10,  # with bc_epochs // bc_noise_passes epochs: the same number of gradient steps
+    bc_dagger_episodes=100,  # one round, as many episodes as the demos
     residual_steps=80_000,
     residual_scale=0.05,
 )
@@ -59,6 +61,8 @@ SMOKE = dataclasses.replace(
     bc_demos=(1, 2),
     bc_epochs=2,
     bc_batch_size=64,
+    bc_noise_passes=2,
+    bc_dagger_episodes=1,
     residual_steps=64,
     env={"task.time_limit": 0.5},
     ppo={"ppo.n_steps": 32, "ppo.batch_size": 32, "ppo.n_epochs": 1, "ppo.net_arch": [16, 16]},

@@ -12,6 +12,8 @@ Rows of the symmetric suite:
 * ``bc-teacher-N`` (level 3 only): DART demos labelled by the script reading the noise-free observation
   (:class:`knotenv.learning.dart.PrivilegedExpert`), cloned from windows of ``bc_history`` observations with
   fresh tracker noise per pass (:mod:`knotenv.learning.distill`);
+* ``bc-dagger-N`` (level 3 only): ``bc-teacher-N``, then one DAgger round: the student plays
+  ``bc_dagger_episodes`` episodes, the teacher labels them, and the student is trained again on both;
 * ``residual-ppo``: residual PPO on the script with a residual scale annealed from 0 (``residual.scale_start``).
 
 PPO from scratch on the ladder's rungs and PPO with the reverse curriculum train with their own commands
@@ -33,6 +35,7 @@ from knotenv.learning import bc, dart, distill
 from knotenv.policies.history import history_space
 
 DEMO_SEED = 50_000  # demo seeds of training seed s: DEMO_SEED + 100_000 * s + i (disjoint from the evaluation's)
+DAGGER_SEED = 70_000  # DAgger round r of training seed s: DAGGER_SEED + 100_000 * s + 10_000 * r + i
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,7 @@ class Row:
     demos: int = 0
     sigma: float = 0.0
     privileged: bool = False  # demo labels from the script reading the noise-free observation
+    dagger_rounds: int = 0  # DAgger rounds after the first student (privileged rows)
 
     @property
     def learned(self) -> bool:
@@ -56,6 +60,7 @@ def suite_rows(suite: str, budget: Budget) -> list[Row]:
         rows += [Row(f"bc-{tag}-{n}", "bc", n, sigma) for n in budget.bc_demos]
     if budget.randomize == 3:  # only level 3's observation is noisy, so only there does a teacher see more
         rows += [Row(f"bc-teacher-{n}", "bc", n, budget.bc_sigma, privileged=True) for n in budget.bc_demos]
+        rows += [Row(f"bc-dagger-{n}", "bc", n, budget.bc_sigma, True, 1) for n in budget.bc_demos]
     rows.append(Row("residual-ppo", "residual"))
     return rows
 
@@ -91,33 +96,63 @@ def _demos(budget: Budget, sigma: float, seed: int, work: Path, privileged: bool
     return d
 
 
+def _student(demos: dart.Demos, budget: Budget, env, seed: int, out: Path, sigma: float):
+    """Train the level-3 student on ``demos`` (clean observations): fresh noise per pass, a window."""
+    u, passes = env.unwrapped, budget.bc_noise_passes
+    sigma_mm = u.cfg.disturb.keypoint_noise * 1e3
+    data = distill.noisy_history_demos(demos, u.obs_layout, sigma_mm, budget.bc_history, passes, seed)
+    cfg = _bc_config(budget, sigma, seed, max(1, budget.bc_epochs // passes))
+    model, vn, info = bc.clone(data, history_space(env.observation_space, budget.bc_history), env.action_space, cfg)
+    path = bc.save(model, vn, out, {"demos": demos.summary(), "obs_history": budget.bc_history})
+    return path, info
+
+
+def _bc_config(budget: Budget, sigma: float, seed: int, epochs: int) -> bc.BCConfig:
+    return bc.BCConfig(
+        epochs=epochs,
+        learning_rate=budget.bc_learning_rate,
+        batch_size=budget.bc_batch_size,
+        log_std_init=float(np.log(max(sigma, 0.02))),
+        seed=seed,
+    )
+
+
 def _bc(row: Row, budget: Budget, seed: int, work: Path) -> dict:
     import gymnasium as gym
 
     demos = played = _demos(budget, row.sigma, seed, work, row.privileged).first(row.demos)
     env = gym.make("knotenv/SymmetricKnot-v0", fidelity=budget.fidelity, config=dict(budget.env) or None)
-    space, epochs, meta = env.observation_space, budget.bc_epochs, {}
-    if row.privileged:  # the student: fresh tracker noise per pass, a window of observations
-        u, passes = env.unwrapped, budget.bc_noise_passes
-        sigma_mm = u.cfg.disturb.keypoint_noise * 1e3
-        demos = distill.noisy_history_demos(demos, u.obs_layout, sigma_mm, budget.bc_history, passes, seed)
-        space, epochs = history_space(space, budget.bc_history), max(1, budget.bc_epochs // passes)
-        meta = {"obs_history": budget.bc_history}
-    cfg = bc.BCConfig(
-        epochs=epochs,
-        learning_rate=budget.bc_learning_rate,
-        batch_size=budget.bc_batch_size,
-        log_std_init=float(np.log(max(row.sigma, 0.02))),
-        seed=seed,
-    )
-    model, vn, info = bc.clone(demos, space, env.action_space, cfg)
-    path = bc.save(model, vn, work / f"{row.name}_s{seed}", {"demos": demos.summary(), **meta})
+    out, facts = work / f"{row.name}_s{seed}", {}
+    if row.privileged:
+        path, info = _student(demos, budget, env, seed, out, row.sigma)
+        for r in range(row.dagger_rounds):  # the student plays, the teacher labels, the student learns again
+            spec = catalog.get("symmetric")
+            more = distill.dagger_demos(
+                str(path),
+                budget.bc_dagger_episodes,
+                DAGGER_SEED + 100_000 * seed + 10_000 * r,
+                env_id=spec.env_id,
+                expert=spec.policy_name,
+                randomize=budget.randomize,
+                fidelity=budget.fidelity,
+                config=dict(budget.env) or None,
+            )
+            facts.setdefault("dagger_student_successes", []).append(int(more.successes.sum()))
+            facts["dagger_steps"] = facts.get("dagger_steps", 0) + int(more.episode_lengths.sum())
+            demos = distill.concat([demos, more])
+            path, info = _student(demos, budget, env, seed, out, row.sigma)
+    else:
+        cfg = _bc_config(budget, row.sigma, seed, budget.bc_epochs)
+        model, vn, info = bc.clone(demos, env.observation_space, env.action_space, cfg)
+        path = bc.save(model, vn, out, {"demos": demos.summary()})
     return {
         "policy": str(path),
-        "env_steps": int(played.episode_lengths.sum()),  # the demos' steps as played (not their noisy copies)
+        # the demos' steps as played (not their noisy copies), and the student's relabelled ones
+        "env_steps": int(played.episode_lengths.sum()) + facts.get("dagger_steps", 0),
         "demos": played.episodes,
         "script_successes_in_demos": int(played.successes.sum()),
         "fit_mse": info["final_mse"],
+        **facts,
     }
 
 
