@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from knotenv.config import KnotEnvConfig
 from knotenv.knots import catalog, stages
 from knotenv.knots.catalog import KnotSpec
 from knotenv.knots.state import KnotState, observe_knot
@@ -75,7 +76,9 @@ def test_the_persian_pass_needs_its_crossing_after_the_wrap():
 
 @pytest.mark.parametrize("pose, spec", [(ghiordes, SYM), (persian, ASYM)])
 def test_a_tied_knot_passes_the_stages_up_to_its_pull_test(pose, spec):
-    yarn = pose(0.03, 40, PITCH)
+    cfg = KnotEnvConfig()
+    cfg.yarn.length, cfg.yarn.segments, cfg.warp.pitch = 0.03, 40, PITCH
+    yarn = pose(cfg)
     k = observe_knot(yarn, LEFT, RIGHT, 0.0, 2.5e-3)
     assert k.knot_class == spec.name
     p = stages.predicates(spec, k, gap=1e-4, verified=False, **GOOD)
