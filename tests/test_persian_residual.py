@@ -10,22 +10,12 @@ from knotenv.policies.loading import load_policy
 from knotenv.policies.scripted import AsymmetricKnotPolicy
 from knotenv.training.config import resolve
 from knotenv.training.trainer import train_model
+from tests.test_train import TINY as TRAIN_TINY
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "ppo_residual_persian.yaml"
-TINY = {
-    "train.total_timesteps": 64,
-    "train.progress_bar": False,
-    "train.verbose": 0,
-    "residual.anneal_steps": 64,
-    "ppo.n_steps": 32,
-    "ppo.batch_size": 32,
-    "ppo.n_epochs": 1,
-    "ppo.net_arch": [16, 16],
-    "eval.freq": 0,
-    "checkpoint.freq": 0,
-    "final_eval.episodes": 0,
-    "env.task.time_limit": 0.5,
-}
+# the training tests' tiny run, with the residual's full scale reached inside it and no evaluations
+TINY = {**TRAIN_TINY, "train.total_timesteps": 64, "residual.anneal_steps": 64, "eval.freq": 0}
+TINY.update({"checkpoint.freq": 0, "final_eval.episodes": 0})
 
 
 def test_the_persian_residual_config_corrects_the_scripted_persian_knot_from_a_zero_scale():
