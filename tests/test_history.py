@@ -83,3 +83,17 @@ def test_dagger_labels_the_students_states_with_the_teachers_actions():
     assert np.array_equal(d.clean_obs[0], env.unwrapped.clean_obs)
     both = concat([d, d])
     assert both.episodes == 4 and np.array_equal(both.clean_obs[len(d.obs) :], d.clean_obs)
+
+
+def test_wrappers_pass_episode_hooks_on_to_the_policies_that_have_them():
+    from knotenv.policies.base import episode_starts, forward
+
+    calls = []
+
+    class Seeded:
+        def seed_episode(self, s):
+            calls.append(s)
+
+    forward((Seeded(), None, object(), Seeded()), "seed_episode", 7)
+    assert calls == [7, 7]
+    assert episode_starts(np.array([True])) and not episode_starts(np.array([False])) and not episode_starts(None)

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 from knotenv.eval.episode import run_episode
+from knotenv.policies.base import forward
 from knotenv.policies.loading import load_policy
 
 NOISE_STREAM = 0xDA27  # mixed into each episode's seed for its noise stream (separate from the env's)
@@ -87,13 +88,11 @@ class NoisyExpert:
 
     def reset(self) -> None:
         self.obs, self.labels, self.executed = [], [], []
-        if hasattr(self.expert, "reset"):
-            self.expert.reset()
+        forward((self.expert,), "reset")
 
     def seed_episode(self, episode_seed: int) -> None:
         self.rng = noise_rng(episode_seed)
-        if hasattr(self.expert, "seed_episode"):
-            self.expert.seed_episode(episode_seed)
+        forward((self.expert,), "seed_episode", episode_seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.expert.predict(obs, state=state, episode_start=episode_start, deterministic=True)
@@ -121,12 +120,10 @@ class PrivilegedExpert:
 
     def reset(self) -> None:
         self.clean = []
-        if hasattr(self.expert, "reset"):
-            self.expert.reset()
+        forward((self.expert,), "reset")
 
     def seed_episode(self, episode_seed: int) -> None:
-        if hasattr(self.expert, "seed_episode"):
-            self.expert.seed_episode(episode_seed)
+        forward((self.expert,), "seed_episode", episode_seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         clean = self.env.clean_obs if self.env.clean_obs is not None else obs

@@ -24,6 +24,7 @@ import numpy as np
 from knotenv.envs.disturb import add_keypoint_noise
 from knotenv.eval.episode import run_episode
 from knotenv.learning.dart import Demos, PrivilegedExpert
+from knotenv.policies.base import forward
 from knotenv.policies.history import check_history, stack_episodes
 from knotenv.policies.loading import load_policy
 
@@ -67,14 +68,10 @@ class Relabeller:
 
     def reset(self) -> None:
         self.labels = []
-        for p in (self.student, self.teacher):
-            if hasattr(p, "reset"):
-                p.reset()
+        forward((self.student, self.teacher), "reset")
 
     def seed_episode(self, episode_seed: int) -> None:
-        for p in (self.student, self.teacher):
-            if hasattr(p, "seed_episode"):
-                p.seed_episode(episode_seed)
+        forward((self.student, self.teacher), "seed_episode", episode_seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         label, _ = self.teacher.predict(obs, episode_start=episode_start, deterministic=True)

@@ -21,6 +21,19 @@ class Policy(Protocol):
     ) -> tuple[np.ndarray, Any]: ...
 
 
+def forward(policies, hook: str, *args) -> None:
+    """Call the episode hook ``hook`` (``reset`` or ``seed_episode``) on each policy that has it: what a policy
+    wrapping others passes on."""
+    for p in policies:
+        if p is not None and hasattr(p, hook):
+            getattr(p, hook)(*args)
+
+
+def episode_starts(episode_start) -> bool:
+    """Whether ``predict``'s ``episode_start`` says a new episode begins (for a single environment)."""
+    return episode_start is not None and bool(np.asarray(episode_start).ravel()[0])
+
+
 class RandomPolicy:
     """Uniform random actions: a floor every learned policy must beat."""
 

@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 from knotenv.knots import catalog
-from knotenv.policies.base import RANDOM, RandomPolicy
+from knotenv.policies.base import RANDOM, RandomPolicy, episode_starts, forward
 from knotenv.policies.history import ObservationHistory, check_history, history_space
 
 
@@ -109,22 +109,21 @@ class LoadedPolicy:
 
     def reset(self):
         self._fresh = True
-        if self.history is not None:
-            self.history.reset()
-        if self.base is not None and hasattr(self.base, "reset"):
-            self.base.reset()
+        forward((self.history, self.base), "reset")
 
     def seed_episode(self, episode_seed: int) -> None:
-        if self.base is not None and hasattr(self.base, "seed_episode"):
-            self.base.seed_episode(episode_seed)
+        forward((self.base,), "seed_episode", episode_seed)
+
+    def _starts(self, episode_start) -> bool:
+        """Whether this step begins an episode (the first since :meth:`reset`, or ``episode_start`` says so)."""
+        start, self._fresh = self._fresh or episode_starts(episode_start), False
+        return start
 
     def _model_input(self, obs, episode_start):
         """(what the model sees, before normalization; the raw state vector for the base)."""
         if self.pixels is not None:
-            start = self._fresh or (episode_start is not None and bool(np.asarray(episode_start).ravel()[0]))
-            self._fresh = False
             raw = np.asarray(obs, dtype=np.float32)
-            return self.pixels.observe(raw, reset=start), raw
+            return self.pixels.observe(raw, reset=self._starts(episode_start)), raw
         if isinstance(obs, dict):
             return obs, np.asarray(obs["state"], dtype=np.float32)
         if getattr(getattr(self.env, "unwrapped", None), "obs_mode", "state") == "pixels":
@@ -133,9 +132,7 @@ class LoadedPolicy:
             return obs, state_part(self.env, obs)
         raw = np.asarray(obs, dtype=np.float32)
         if self.history is not None:
-            start = self._fresh or (episode_start is not None and bool(np.asarray(episode_start).ravel()[0]))
-            self._fresh = False
-            return self.history(raw, start), raw
+            return self.history(raw, self._starts(episode_start)), raw
         return raw, raw
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
