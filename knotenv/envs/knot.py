@@ -353,8 +353,9 @@ class KnotEnv(KnotChecks, DemoStart, gym.Env):
     def _obs(self) -> np.ndarray:
         wraps = self._knot.wraps
         obs = observation.state_vector(self.sim, self._snap, wraps, self.cfg.task, self.knot_site, self.actions)
-        self.clean_obs = obs.copy()  # what a privileged teacher reads (knotenv.learning.dart.PrivilegedExpert)
+        self.clean_obs = obs  # what a privileged teacher reads (knotenv.learning.dart.PrivilegedExpert)
         if self._disturb is not None:  # level 3: the keypoints as a vision tracker would report them
+            self.clean_obs = obs.copy()
             self._disturb.noisy_keypoints(obs, self.obs_layout)
         return obs
 
